@@ -1,0 +1,264 @@
+"""MultiArmTableEnv: N Panda arms on one table, one fixed head camera per agent plus a global one.
+
+Every task subclasses this env and declares its arm mounts, cameras, objects, randomization and
+success. The env gives two views of the world, which later stages keep strictly apart:
+
+- `local_observation(obs, i)`: agent i's own head-camera RGB, its own qpos and the shared
+  instruction string (what a decentralized policy sees at deployment);
+- `privileged_state()`: every agent's qpos and every object's pose (training-time only).
+
+All episode randomness (layout and instruction) comes from ManiSkill's seeded per-env episode
+RNG, so ``reset(seed=s)`` alone fixes an episode. Physics runs at 100 Hz with 20 Hz control in
+every task, and shadows are off by default in demos and evaluation alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+import sapien
+import torch
+from mani_skill.envs.sapien_env import BaseEnv
+from mani_skill.sensors.camera import CameraConfig
+from mani_skill.utils import sapien_utils
+from mani_skill.utils.structs.actor import Actor
+from mani_skill.utils.structs.pose import Pose
+from mani_skill.utils.structs.types import SimConfig
+from transforms3d.euler import euler2quat
+
+from clsdp.constants import (
+    ACTION_DIM,
+    GLOBAL_CAMERA,
+    INSTRUCTION,
+    OBS_IMAGE,
+    OBS_STATE,
+    agent_camera,
+    agent_uid,
+)
+from clsdp.envs import instructions
+from clsdp.envs.objects import build_table_and_floor
+from clsdp.envs.render_profile import RENDER_PROFILES, RenderProfile, panda_agent_class
+
+Q_REST = (0.0, np.pi / 8, 0.0, -5 * np.pi / 8, 0.0, 3 * np.pi / 4, np.pi / 4)
+"""ManiSkill's Panda "rest" keyframe (7 arm joints)."""
+Q_LOW = (0.0, np.pi / 8, 0.0, -3 * np.pi / 4, 0.0, 3 * np.pi / 4, np.pi / 4)
+Q_HIGH = (0.0, np.pi / 8, 0.0, -3 * np.pi / 8, 0.0, 3 * np.pi / 4, np.pi / 4)
+GRIPPER_OPEN = 0.04
+CAMERA_WIDTH, CAMERA_HEIGHT = 320, 240
+CAMERA_FOVY = np.pi / 2
+
+
+@dataclass(frozen=True)
+class ArmMount:
+    """Where one Panda stands: base position on the table top, yaw, initial arm joints."""
+
+    xy: tuple[float, float]
+    yaw: float
+    init_qpos: tuple[float, ...] = Q_REST
+
+    @property
+    def pose(self) -> sapien.Pose:
+        return sapien.Pose(p=[self.xy[0], self.xy[1], 0.0], q=euler2quat(0, 0, self.yaw))
+
+
+@dataclass(frozen=True)
+class HeadCamera:
+    """A world-fixed camera given by look-at (eye, target) or by a SAPIEN pose (p, wxyz q)."""
+
+    eye: tuple[float, float, float] | None = None
+    target: tuple[float, float, float] | None = None
+    p: tuple[float, float, float] | None = None
+    q: tuple[float, float, float, float] | None = None
+    near: float = 0.01
+    far: float = 10.0
+
+    def pose(self) -> sapien.Pose:
+        if self.eye is not None and self.target is not None:
+            return sapien_utils.look_at(list(self.eye), list(self.target)).sp
+        return sapien.Pose(p=list(self.p), q=list(self.q))
+
+
+class MultiArmTableEnv(BaseEnv):
+    """Base class of the RoboFactory-style tasks; see the module docstring."""
+
+    TASK_NAME: ClassVar[str]
+    ARM_MOUNTS: ClassVar[tuple[ArmMount, ...]]
+    HEAD_CAMERAS: ClassVar[dict[str, HeadCamera]]
+    """Sensor uid -> camera; must hold `head_camera_agent<i>` for every agent and the global one."""
+    RENDER_CAMERA: ClassVar[HeadCamera] = HeadCamera(eye=(1.4, 0.8, 0.75), target=(0.0, 0.1, 0.1))
+
+    def __init__(
+        self,
+        *args: Any,
+        render_profile: RenderProfile = "fast",
+        instruction_split: instructions.Split = "train",
+        **kwargs: Any,
+    ):
+        if render_profile not in RENDER_PROFILES:
+            raise ValueError(f"render_profile must be one of {RENDER_PROFILES}, got {render_profile!r}")
+        if instruction_split not in instructions.SPLITS:
+            raise ValueError(f"instruction_split must be one of {instructions.SPLITS}, got {instruction_split!r}")
+        self.render_profile = render_profile
+        self.instruction_split = instruction_split
+        self.phrasings = instructions.phrasings(self.TASK_NAME, instruction_split)
+        kwargs.setdefault("control_mode", "pd_joint_pos")
+        agent_cls = panda_agent_class(render_profile)
+        super().__init__(*args, robot_uids=tuple(agent_cls for _ in self.ARM_MOUNTS), **kwargs)
+
+    # ------------------------------------------------------------------ configuration
+    @property
+    def num_agents(self) -> int:
+        return len(self.ARM_MOUNTS)
+
+    @property
+    def _default_sim_config(self) -> SimConfig:
+        return SimConfig(sim_freq=100, control_freq=20)
+
+    @property
+    def _default_sensor_configs(self) -> list[CameraConfig]:
+        return [
+            CameraConfig(uid, cam.pose(), CAMERA_WIDTH, CAMERA_HEIGHT, CAMERA_FOVY, cam.near, cam.far)
+            for uid, cam in self.HEAD_CAMERAS.items()
+        ]
+
+    @property
+    def _default_human_render_camera_configs(self) -> CameraConfig:
+        cam = self.RENDER_CAMERA
+        return CameraConfig("render_camera", cam.pose(), 512, 512, 1.0, cam.near, 100)
+
+    def _load_agent(self, options: dict) -> None:
+        super()._load_agent(options, [mount.pose for mount in self.ARM_MOUNTS])
+
+    def _load_scene(self, options: dict) -> None:
+        self.table = build_table_and_floor(self.scene)
+        self._build_objects()
+
+    def _build_objects(self) -> None:
+        """Create the task's actors (subclass hook)."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ episodes
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
+        with torch.device(self.device):
+            for mount, agent in zip(self.ARM_MOUNTS, self.agent.agents):
+                qpos = torch.tensor([*mount.init_qpos, GRIPPER_OPEN, GRIPPER_OPEN], dtype=torch.float32)
+                agent.reset(qpos.repeat(len(env_idx), 1))
+                agent.robot.set_pose(Pose.create_from_pq(list(mount.pose.p), list(mount.pose.q)))
+            self._sample_instructions(env_idx)
+            self._initialize_objects(env_idx)
+
+    def _initialize_objects(self, env_idx: torch.Tensor) -> None:
+        """Place the task's actors for the envs in `env_idx` (subclass hook)."""
+        raise NotImplementedError
+
+    def _sample_instructions(self, env_idx: torch.Tensor) -> None:
+        if not hasattr(self, "instruction_ids"):
+            self.instruction_ids = np.zeros(self.num_envs, dtype=np.int64)
+        draws = self._batched_episode_rng[env_idx].randint(0, len(self.phrasings))
+        self.instruction_ids[env_idx.cpu().numpy()] = np.asarray(draws).reshape(-1)
+
+    def episode_uniform(self, env_idx: torch.Tensor, low: list[float], high: list[float]) -> torch.Tensor:
+        """Draw U[low, high) per env from the seeded episode RNG. Returns (len(env_idx), len(low))."""
+        draws = self._batched_episode_rng[env_idx].uniform(low=low, high=high, size=(len(low),))
+        return torch.as_tensor(np.asarray(draws), dtype=torch.float32, device=self.device).reshape(len(env_idx), len(low))
+
+    def place_actor(self, actor: Actor, p: torch.Tensor, q: torch.Tensor | None = None) -> None:
+        """Set `actor`'s pose (p: (b, 3), q: (b, 4) wxyz) and, if it is dynamic, zero its velocity."""
+        actor.set_pose(Pose.create_from_pq(p, q))
+        if actor.px_body_type == "dynamic":
+            actor.set_linear_velocity(torch.zeros_like(p))
+            actor.set_angular_velocity(torch.zeros_like(p))
+
+    def episode_yaw_quaternions(self, env_idx: torch.Tensor) -> torch.Tensor:
+        """(len(env_idx), 4) wxyz quaternions of a yaw ~ U[0, 2 pi) from the seeded episode RNG."""
+        half_yaw = self.episode_uniform(env_idx, [0.0], [2 * np.pi])[:, 0] / 2
+        zeros = torch.zeros_like(half_yaw)
+        return torch.stack([torch.cos(half_yaw), zeros, zeros, torch.sin(half_yaw)], dim=1)
+
+    @property
+    def instructions(self) -> list[str]:
+        """The instruction of each parallel env's current episode, shared by all its agents."""
+        return [self.phrasings[i] for i in self.instruction_ids]
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, action: Any):
+        _check_action(action, self.num_agents)
+        return super().step(action)
+
+    # ------------------------------------------------------------------ views
+    def local_observation(self, obs: dict, agent_index: int) -> dict[str, Any]:
+        """Agent `agent_index`'s own view of an `rgb`-mode observation.
+
+        Returns {OBS_IMAGE: (num_envs, H, W, 3) uint8 own head camera, OBS_STATE: (num_envs, 9)
+        own qpos, INSTRUCTION: list[str] of length num_envs}. Nothing of other agents.
+        """
+        self._check_agent_index(agent_index)
+        sensors = obs.get("sensor_data", {})
+        camera = agent_camera(agent_index)
+        if camera not in sensors or "rgb" not in sensors[camera]:
+            raise ValueError(f"observation has no RGB for {camera}; create the env with obs_mode='rgb'")
+        return {
+            OBS_IMAGE: sensors[camera]["rgb"],
+            OBS_STATE: obs["agent"][agent_uid(agent_index)]["qpos"],
+            INSTRUCTION: self.instructions,
+        }
+
+    def privileged_state(self) -> dict[str, torch.Tensor]:
+        """Training-only state: `qpos` (num_envs, N, 9) of every agent, and each object's pose.
+
+        Object poses are (num_envs, 7) raw poses (p, wxyz q) keyed ``pose/<actor name>``.
+        """
+        state = {"qpos": torch.stack([a.robot.get_qpos() for a in self.agent.agents], dim=1)}
+        for name, actor in self.task_actors().items():
+            state[f"pose/{name}"] = actor.pose.raw_pose
+        return state
+
+    def task_actors(self) -> dict[str, Actor]:
+        """The task's movable objects by name (subclass hook)."""
+        raise NotImplementedError
+
+    def _get_obs_extra(self, info: dict) -> dict:
+        # Privileged object poses only in state modes, so rgb policies cannot read them.
+        if "state" not in self.obs_mode:
+            return {}
+        return {name: actor.pose.raw_pose for name, actor in self.task_actors().items()}
+
+    def _check_agent_index(self, agent_index: int) -> None:
+        if not isinstance(agent_index, (int, np.integer)) or not 0 <= agent_index < self.num_agents:
+            raise IndexError(f"agent index {agent_index!r} out of range for {self.TASK_NAME} with {self.num_agents} agents")
+
+    def tcp_position(self, agent_index: int) -> torch.Tensor:
+        """(num_envs, 3) world position of agent `agent_index`'s TCP."""
+        return self.agent.agents[agent_index].tcp.pose.p
+
+    def is_grasping(self, agent_index: int, actor: Actor) -> torch.Tensor:
+        """(num_envs,) bool: agent `agent_index` holds `actor` between both fingers."""
+        return self.agent.agents[agent_index].is_grasping(actor)
+
+    def compute_dense_reward(self, obs: Any, action: Any, info: dict) -> torch.Tensor:
+        return torch.zeros(self.num_envs, device=self.device)
+
+    def compute_normalized_dense_reward(self, obs: Any, action: Any, info: dict) -> torch.Tensor:
+        return self.compute_dense_reward(obs, action, info)
+
+
+def _check_action(action: Any, num_agents: int) -> None:
+    """Raise a clear ValueError for a malformed or non-finite multi-agent action."""
+    if not isinstance(action, dict):
+        raise ValueError(f"action must be a dict keyed panda-0 ... panda-{num_agents - 1}, got {type(action).__name__}")
+    expected = {agent_uid(i) for i in range(num_agents)}
+    if set(action) != expected:
+        raise ValueError(f"action keys {sorted(action)} do not match the agents {sorted(expected)}")
+    for uid, value in action.items():
+        array = value.detach().cpu().numpy() if isinstance(value, torch.Tensor) else np.asarray(value, dtype=np.float64)
+        if array.shape[-1] != ACTION_DIM:
+            raise ValueError(f"action[{uid!r}] has shape {array.shape}; the last dim must be {ACTION_DIM}")
+        if not np.all(np.isfinite(array)):
+            raise ValueError(f"action[{uid!r}] contains NaN or inf: {array.tolist()}")
+
+
+def camera_uids(num_agents: int) -> list[str]:
+    """All head-camera sensor uids of a task: one per agent, then the global camera."""
+    return [agent_camera(i) for i in range(num_agents)] + [GLOBAL_CAMERA]

@@ -1,0 +1,40 @@
+"""The six tasks by name, without importing the simulator (cheap to import from the CLI)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """Static facts of one registered task."""
+
+    name: str
+    num_agents: int
+    max_episode_steps: int
+
+    @property
+    def env_id(self) -> str:
+        """Gymnasium id, e.g. ``LiftBarrier-rf``."""
+        return f"{self.name}-rf"
+
+
+TASK_SPECS: dict[str, TaskSpec] = {
+    spec.name: spec
+    for spec in (
+        TaskSpec("LiftBarrier", 2, 500),
+        TaskSpec("PlaceFood", 2, 500),
+        TaskSpec("TwoRobotsStackCube", 2, 500),
+        TaskSpec("CameraAlignment", 3, 1500),
+        TaskSpec("ThreeRobotsStackCube", 3, 800),
+        TaskSpec("TakePhoto", 4, 1500),
+    )
+}
+
+
+def task_spec(task: str) -> TaskSpec:
+    """Look a task up by name (``LiftBarrier``) or gym id (``LiftBarrier-rf``)."""
+    name = task[:-3] if task.endswith("-rf") else task
+    if name not in TASK_SPECS:
+        raise KeyError(f"unknown task {task!r}; choose one of: {', '.join(TASK_SPECS)}")
+    return TASK_SPECS[name]
