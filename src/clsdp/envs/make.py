@@ -1,0 +1,48 @@
+"""Build a task env by name, with input checks that fail early and say what is wrong."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+
+from clsdp.envs.registry import task_spec
+
+OBS_MODES = ("rgb", "state", "state_dict", "none")
+
+
+def make_env(
+    task: str,
+    *,
+    obs_mode: str = "rgb",
+    render_profile: str = "fast",
+    instruction_split: str = "train",
+    camera_size: tuple[int, int] | None = None,
+    **kwargs: Any,
+) -> gym.Env:
+    """Create task `task` (``LiftBarrier`` or ``LiftBarrier-rf``).
+
+    Args:
+        obs_mode: ManiSkill observation mode; ``rgb`` gives every head camera.
+        render_profile: ``fast`` (decimated Panda visuals) or ``stock``.
+        instruction_split: ``train`` or ``heldout`` phrasings.
+        camera_size: (height, width) of every head camera; default the task's 240 x 320.
+        kwargs: passed to `gymnasium.make` (num_envs, sim_backend, max_episode_steps, ...).
+    """
+    spec = task_spec(task)
+    if obs_mode not in OBS_MODES:
+        raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
+    import clsdp.envs.tasks  # noqa: F401  (registers the gym ids)
+
+    if camera_size is not None:
+        height, width = camera_size
+        if height <= 0 or width <= 0:
+            raise ValueError(f"camera_size must be positive (height, width), got {camera_size}")
+        kwargs["sensor_configs"] = {"width": int(width), "height": int(height)}
+    return gym.make(
+        spec.env_id,
+        obs_mode=obs_mode,
+        render_profile=render_profile,
+        instruction_split=instruction_split,
+        **kwargs,
+    )
