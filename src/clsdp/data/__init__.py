@@ -1,0 +1,28 @@
+"""Demo files -> training dataset -> windowed samples.
+
+`demo_files` reads ManiSkill h5 + json demos, `build` writes the zarr store laid out in `store`,
+`sampler` holds the window index arithmetic and `dataset` the torch datasets over a store.
+`normalizer` (min-max statistics saved with the store) belongs to the training side.
+"""
+
+from clsdp.data.build import BuildConfig, BuildError, build_dataset, split_episodes
+from clsdp.data.dataset import JointWindowedDataset, WindowedAgentDataset
+from clsdp.data.demo_files import DemoFileError, DemoFileInfo, inspect_demo_file
+from clsdp.data.sampler import WindowSpec, sample_windows
+from clsdp.data.store import DatasetMeta, DatasetStore
+
+__all__ = [
+    "BuildConfig",
+    "BuildError",
+    "DatasetMeta",
+    "DatasetStore",
+    "DemoFileError",
+    "DemoFileInfo",
+    "JointWindowedDataset",
+    "WindowSpec",
+    "WindowedAgentDataset",
+    "build_dataset",
+    "inspect_demo_file",
+    "sample_windows",
+    "split_episodes",
+]

@@ -1,0 +1,170 @@
+"""Windowed torch datasets over a store built by `clsdp data build` (see `clsdp.data.store`).
+
+`WindowedAgentDataset` gives one agent's view (its own camera and joints, its own action chunk)
+plus the privileged future joints of all agents, for the decentralized CLS-DP stages.
+`JointWindowedDataset` gives every agent's observations and the concatenated joint action, for
+the centralized DP baseline. Both follow the timeline of `clsdp.data.sampler` (one sample per
+episode step), read images lazily from the zarr store (or from an optional in-memory copy), and
+batch with torch's default collate (INSTRUCTION becomes a list[str]). Nothing is written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from clsdp.constants import (
+    ACTION,
+    ACTION_IS_PAD,
+    AGENT_ID,
+    INSTRUCTION,
+    INSTRUCTION_ID,
+    OBS_IMAGE,
+    OBS_STATE,
+    PRIV_FUTURE_IS_PAD,
+    PRIV_FUTURE_STATES,
+)
+from clsdp.data.images import resize_frames
+from clsdp.data.sampler import SampleWindows, WindowSpec, episode_starts, sample_steps, sample_windows
+from clsdp.data.store import DatasetStore
+
+Split = Literal["train", "val"]
+
+
+class _WindowedStoreDataset(Dataset):
+    """The store, the split's sample index and the shared per-sample reads."""
+
+    def __init__(
+        self,
+        path: Path | str,
+        agents: list[int] | None,
+        history: int,
+        horizon: int,
+        image_size: int | None,
+        split: Split,
+        cache_images: bool,
+    ) -> None:
+        self.store = DatasetStore.open(path)
+        meta = self.store.meta
+        self.spec = WindowSpec(history=history, horizon=horizon)
+        self.agents = list(range(meta.num_agents)) if agents is None else agents
+        if not all(0 <= i < meta.num_agents for i in self.agents):
+            raise ValueError(f"agents {self.agents} are not all in 0..{meta.num_agents - 1}")
+        if image_size is not None and image_size > meta.image_size:
+            raise ValueError(f"image_size {image_size} exceeds the stored {meta.image_size}; rebuild with --image-size")
+        self.image_size = meta.image_size if image_size is None else image_size
+        if split not in ("train", "val"):
+            raise ValueError(f"split must be 'train' or 'val', got {split!r}")
+        mask = self.store.is_val if split == "val" else ~self.store.is_val
+        if not mask.any():
+            raise ValueError(f"{self.store.path} has no {split} episodes (val_ratio={meta.val_ratio})")
+        self.steps, self.step_episode = sample_steps(self.store.episode_ends, mask)  # (S,), (S,)
+        self._starts = episode_starts(self.store.episode_ends)
+        self._rgb = {i: self.store.rgb(i) for i in self.agents}
+        if cache_images:
+            self._rgb = {i: arr[:] for i, arr in self._rgb.items()}
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+    def _windows(self, index: int) -> tuple[int, SampleWindows]:
+        t, episode = int(self.steps[index]), int(self.step_episode[index])
+        start, end = int(self._starts[episode]), int(self.store.episode_ends[episode])
+        return episode, sample_windows(t, start, end, self.spec)
+
+    def _images(self, agent_index: int, indices: np.ndarray) -> torch.Tensor:
+        """Frames at `indices` (L,) -> (L, 3, h, w) float32 in [0, 1]; one contiguous read."""
+        lo, hi = int(indices.min()), int(indices.max())
+        frames = np.asarray(self._rgb[agent_index][lo : hi + 1])[indices - lo]  # (L, 3, h, w) uint8
+        if frames.shape[-1] != self.image_size:
+            frames = resize_frames(frames.transpose(0, 2, 3, 1), self.image_size).transpose(0, 3, 1, 2)
+        return torch.from_numpy(np.ascontiguousarray(frames)).float().div_(255.0)
+
+    def _instruction(self, episode: int) -> dict:
+        instruction_id = int(self.store.instruction_id[episode])
+        return {
+            INSTRUCTION: self.store.meta.instructions[instruction_id],
+            INSTRUCTION_ID: torch.tensor(instruction_id, dtype=torch.int64),
+        }
+
+
+class WindowedAgentDataset(_WindowedStoreDataset):
+    """Samples of agent `agent_index`; keys from `clsdp.constants` (L = history, H = horizon):
+
+    OBS_IMAGE           (L, 3, h, w) float32 in [0, 1]  own head camera, t-L+1 .. t
+    OBS_STATE           (L, 9) float32                  own measured qpos, t-L+1 .. t
+    INSTRUCTION         str
+    INSTRUCTION_ID      () int64
+    ACTION              (H, 8) float32                  own actions, t-L+1 .. t-L+H
+    ACTION_IS_PAD       (H,) bool
+    PRIV_FUTURE_STATES  (N_agents, H, 9) float32        all agents' qpos, t+1 .. t+H
+    PRIV_FUTURE_IS_PAD  (H,) bool
+    AGENT_ID            () int64
+    """
+
+    def __init__(
+        self,
+        path: Path | str,
+        agent_index: int,
+        history: int = 3,
+        horizon: int = 8,
+        image_size: int | None = None,
+        split: Split = "train",
+        cache_images: bool = False,
+    ) -> None:
+        """`image_size` None keeps the stored size (a smaller one resizes on the fly);
+        `cache_images` copies this agent's images into RAM (for small datasets)."""
+        super().__init__(path, [agent_index], history, horizon, image_size, split, cache_images)
+        self.agent_index = agent_index
+
+    def __getitem__(self, index: int) -> dict:
+        episode, w = self._windows(index)
+        i = self.agent_index
+        return {
+            OBS_IMAGE: self._images(i, w.obs),
+            OBS_STATE: torch.from_numpy(self.store.qpos[w.obs, i]),
+            **self._instruction(episode),
+            ACTION: torch.from_numpy(self.store.action[w.action, i]),
+            ACTION_IS_PAD: torch.from_numpy(w.action_is_pad),
+            PRIV_FUTURE_STATES: torch.from_numpy(self.store.qpos[w.future].transpose(1, 0, 2).copy()),  # (N, H, 9)
+            PRIV_FUTURE_IS_PAD: torch.from_numpy(w.future_is_pad),
+            AGENT_ID: torch.tensor(i, dtype=torch.int64),
+        }
+
+
+class JointWindowedDataset(_WindowedStoreDataset):
+    """Samples of all N agents together, for a centralized policy (same timeline):
+
+    OBS_IMAGE       (N, L, 3, h, w) float32 in [0, 1]
+    OBS_STATE       (N, L, 9) float32
+    INSTRUCTION     str
+    INSTRUCTION_ID  () int64
+    ACTION          (H, N * 8) float32   agent-major: [a^0_k, a^1_k, ...] at chunk step k
+    ACTION_IS_PAD   (H,) bool
+    """
+
+    def __init__(
+        self,
+        path: Path | str,
+        history: int = 3,
+        horizon: int = 8,
+        image_size: int | None = None,
+        split: Split = "train",
+        cache_images: bool = False,
+    ) -> None:
+        super().__init__(path, None, history, horizon, image_size, split, cache_images)
+
+    def __getitem__(self, index: int) -> dict:
+        episode, w = self._windows(index)
+        action = self.store.action[w.action]  # (H, N, 8)
+        return {
+            OBS_IMAGE: torch.stack([self._images(i, w.obs) for i in self.agents]),  # (N, L, 3, h, w)
+            OBS_STATE: torch.from_numpy(self.store.qpos[w.obs].transpose(1, 0, 2).copy()),  # (N, L, 9)
+            **self._instruction(episode),
+            ACTION: torch.from_numpy(action.reshape(len(action), -1)),  # (H, N * 8)
+            ACTION_IS_PAD: torch.from_numpy(w.action_is_pad),
+        }
