@@ -45,6 +45,8 @@ Q_REST = (0.0, np.pi / 8, 0.0, -5 * np.pi / 8, 0.0, 3 * np.pi / 4, np.pi / 4)
 """ManiSkill's Panda "rest" keyframe (7 arm joints)."""
 Q_LOW = (0.0, np.pi / 8, 0.0, -3 * np.pi / 4, 0.0, 3 * np.pi / 4, np.pi / 4)
 Q_HIGH = (0.0, np.pi / 8, 0.0, -3 * np.pi / 8, 0.0, 3 * np.pi / 4, np.pi / 4)
+Q_RAISED = (0.0, -0.3, 0.0, -2.4, 0.0, 2.1, np.pi / 4)
+"""TCP 0.45 m in front of the base at z = 0.33, pointing down: clear of a camera on its pedestal."""
 GRIPPER_OPEN = 0.04
 CAMERA_WIDTH, CAMERA_HEIGHT = 320, 240
 CAMERA_FOVY = np.pi / 2

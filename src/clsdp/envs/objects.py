@@ -112,15 +112,19 @@ def build_barrier(scene: ManiSkillScene, geometry: BarrierGeometry = BarrierGeom
 
 @dataclass(frozen=True)
 class PotGeometry:
-    """A pot on the table (immovable body) with a separate free lid."""
+    """A pot on the table (immovable body) with a separate free lid that has a box handle.
+
+    A flat handle (not a round knob) gives the finger pads face contact, so the hanging lid
+    cannot swing about the line between the pads while it is held up.
+    """
 
     inner_radius: float = 0.105
     rim_height: float = 0.12
     lid_radius: float = 0.125
     lid_thickness: float = 0.01
-    knob_radius: float = 0.015
-    knob_height: float = 0.03
-    lid_mass: float = 0.08
+    handle_half_size: tuple[float, float, float] = (0.0125, 0.03, 0.02)
+    """A box handle on top of the lid, long along local y, gripped across its 2.5 cm x width."""
+    lid_mass: float = 0.06
 
     @property
     def lid_rest_z(self) -> float:
@@ -128,9 +132,9 @@ class PotGeometry:
         return self.rim_height + self.lid_thickness / 2
 
     @property
-    def knob_center_z(self) -> float:
-        """Height of the knob centre above the lid origin."""
-        return self.lid_thickness / 2 + self.knob_height / 2
+    def handle_center_z(self) -> float:
+        """Height of the handle centre above the lid origin."""
+        return self.lid_thickness / 2 + self.handle_half_size[2]
 
 
 def build_pot_body(scene: ManiSkillScene, geometry: PotGeometry = PotGeometry()) -> Actor:
@@ -153,13 +157,13 @@ def build_pot_body(scene: ManiSkillScene, geometry: PotGeometry = PotGeometry())
 
 
 def build_pot_lid(scene: ManiSkillScene, geometry: PotGeometry = PotGeometry()) -> Actor:
-    """Lid plate with a knob on top; origin at the plate centre."""
+    """Lid plate with a box handle on top; origin at the plate centre."""
     g = geometry
     builder = scene.create_actor_builder()
     plate_volume = np.pi * g.lid_radius**2 * g.lid_thickness
     density = g.lid_mass / plate_volume
     _z_cylinder(builder, (0, 0, 0), g.lid_radius, g.lid_thickness, POT_GREY, density=density)
-    _z_cylinder(builder, (0, 0, g.knob_center_z), g.knob_radius, g.knob_height, STEEL, density=200)
+    _box(builder, (0, 0, g.handle_center_z), g.handle_half_size, STEEL, density=200)
     builder.initial_pose = sapien.Pose(p=[0, 0, g.lid_rest_z])
     return builder.build(name="pot_lid")
 
@@ -195,8 +199,9 @@ class CameraGeometry:
     tab_half_size: tuple[float, float, float] = (0.015, 0.025, 0.015)
     lens_x: float = 0.07
     lens_radius: float = 0.03
-    button_offset: tuple[float, float] = (0.035, -0.09)
-    """Shutter button centre (x, y) relative to the origin, in world axes (the body keeps yaw 0)."""
+    button_offset: tuple[float, float] = (0.02, -0.04)
+    """Shutter button centre (x, y) on the top face, relative to the origin. Nearer the middle
+    than the original's (0.035, -0.09), so that the pressing hand clears the hand on the tab."""
     button_radius: float = 0.01
     button_height: float = 0.01
     mass: float = 0.2

@@ -6,7 +6,7 @@ import numpy as np
 import torch
 from mani_skill.utils.registration import register_env
 
-from clsdp.envs.base import ArmMount, HeadCamera
+from clsdp.envs.base import Q_RAISED, ArmMount, HeadCamera
 from clsdp.envs.tasks.camera_scene import CameraSceneEnv
 
 
@@ -15,6 +15,10 @@ class CameraAlignmentEnv(CameraSceneEnv):
     """
     **Task Description:** panda-0 and panda-1 grasp the camera's end tabs and lift it off its
     pedestal; panda-2 picks up the steak and raises it in front of the lens.
+
+    The camera-lifting arms stand at y = +-0.75 (the original: +-0.85), which keeps the far
+    grip tab inside the Panda's comfortable reach for every pedestal position, and start from
+    `Q_RAISED` (hand 0.33 m high) so that their fingers never start inside the camera.
 
     **Randomizations:** pedestal (and the camera on it) x ~ U[-0.05, 0.05), y ~ U[-0.10, 0.10);
     steak x ~ U[0.30, 0.40), y ~ U[-0.05, 0.05).
@@ -28,8 +32,8 @@ class CameraAlignmentEnv(CameraSceneEnv):
 
     TASK_NAME = "CameraAlignment"
     ARM_MOUNTS = (
-        ArmMount((0.0, -0.85), np.pi / 2),
-        ArmMount((0.0, 0.85), -np.pi / 2),
+        ArmMount((0.0, -0.75), np.pi / 2, Q_RAISED),
+        ArmMount((0.0, 0.75), -np.pi / 2, Q_RAISED),
         ArmMount((1.0, 0.0), np.pi),
     )
     HEAD_CAMERAS = {

@@ -24,7 +24,7 @@ LID_LIFTED = 0.05
 @register_env("PlaceFood-rf", max_episode_steps=500)
 class PlaceFoodEnv(MultiArmTableEnv):
     """
-    **Task Description:** panda-1 grasps the lid knob and lifts the lid off the pot; panda-0
+    **Task Description:** panda-1 grasps the lid handle and lifts the lid off the pot; panda-0
     picks up the steak and drops it into the open pot.
 
     **Randomizations:** pot (and the steak with it) x ~ U[-0.15, 0.15); the steak lies 0.25 m in

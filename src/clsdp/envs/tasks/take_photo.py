@@ -6,7 +6,7 @@ import numpy as np
 import torch
 from mani_skill.utils.registration import register_env
 
-from clsdp.envs.base import Q_HIGH, ArmMount, HeadCamera
+from clsdp.envs.base import Q_HIGH, Q_RAISED, ArmMount, HeadCamera
 from clsdp.envs.tasks.camera_scene import CameraSceneEnv
 
 BUTTON_XY_TOLERANCE = 0.035
@@ -23,6 +23,10 @@ class TakePhotoEnv(CameraSceneEnv):
     **Task Description:** panda-0 and panda-1 lift the camera by its end tabs, panda-2 holds the
     steak in front of the lens, and panda-3 presses the shutter button from above.
 
+    The camera-lifting arms stand at y = +-0.75 (the original: +-0.85), which keeps the far
+    grip tab inside the Panda's comfortable reach for every pedestal position, and start from
+    `Q_RAISED` (hand 0.33 m high) so that their fingers never start inside the camera.
+
     **Randomizations:** pedestal (and camera) x ~ U[-0.05, 0.05), y ~ U[-0.10, 0.10); steak
     x ~ U[0.45, 0.60), y ~ U[-0.40, -0.20).
 
@@ -34,8 +38,8 @@ class TakePhotoEnv(CameraSceneEnv):
 
     TASK_NAME = "TakePhoto"
     ARM_MOUNTS = (
-        ArmMount((0.0, -0.85), np.pi / 2),
-        ArmMount((0.0, 0.85), -np.pi / 2),
+        ArmMount((0.0, -0.75), np.pi / 2, Q_RAISED),
+        ArmMount((0.0, 0.75), -np.pi / 2, Q_RAISED),
         ArmMount((1.0, 0.0), np.pi),
         ArmMount((-0.6, 0.0), 0.0, Q_HIGH),
     )
