@@ -92,12 +92,15 @@ def sidecar_path(h5_path: Path) -> Path:
 
 
 def find_demo_files(paths: Sequence[Path]) -> list[Path]:
-    """Expand files and folders (searched recursively for ``*.h5``) into a sorted, unique list."""
+    """Expand files and folders (searched recursively for ``*.h5``) into a sorted, unique list.
+
+    Hidden files (a leading dot, e.g. a recorder's ``.seed_0000001.partial.h5``) are skipped.
+    """
     found: list[Path] = []
     for path in paths:
         path = Path(path)
         if path.is_dir():
-            in_dir = sorted(path.rglob("*.h5"))
+            in_dir = sorted(p for p in path.rglob("*.h5") if not p.name.startswith("."))
             if not in_dir:
                 raise DemoFileError(path, "folder holds no .h5 demo files")
             found.extend(in_dir)

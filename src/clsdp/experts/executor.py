@@ -18,6 +18,7 @@ import numpy as np
 import sapien
 
 from clsdp.constants import ARM_DOF, agent_uid
+from clsdp.envs.registry import task_spec
 from clsdp.envs.render_profile import STOCK_URDF
 
 JOINT_VEL_LIMIT = 0.9
@@ -65,7 +66,9 @@ class MultiArmExecutor:
         self.planners = [make_planner(self.env, i) for i in range(self.num_agents)]
         self.arm_targets = [self.measured_qpos(i)[:ARM_DOF].copy() for i in range(self.num_agents)]
         self.gripper = [OPEN] * self.num_agents
-        self.max_steps = self.env._max_episode_steps if hasattr(self.env, "_max_episode_steps") else None
+        self.max_steps = task_spec(base.TASK_NAME).max_episode_steps
+        # Under ManiSkill's FlattenActionSpaceWrapper (used for recording) actions are one vector.
+        self.flat_actions = not isinstance(self.env.action_space, gym.spaces.Dict)
 
     # ------------------------------------------------------------------ state
     def measured_qpos(self, agent_index: int) -> np.ndarray:
@@ -76,7 +79,7 @@ class MultiArmExecutor:
 
     @property
     def out_of_time(self) -> bool:
-        return self.max_steps is not None and self.steps >= self.max_steps
+        return self.steps >= self.max_steps
 
     # ------------------------------------------------------------------ phases
     def plan(self, agent_index: int, target: sapien.Pose, phase: str) -> np.ndarray:
@@ -125,10 +128,8 @@ class MultiArmExecutor:
     def step(self) -> None:
         if self.out_of_time:
             raise PlanningError(f"ran out of the episode's {self.max_steps} steps")
-        action = {
-            agent_uid(i): np.concatenate([self.arm_targets[i], [self.gripper[i]]]).astype(np.float32)
-            for i in range(self.num_agents)
-        }
+        per_agent = [np.concatenate([self.arm_targets[i], [self.gripper[i]]]).astype(np.float32) for i in range(self.num_agents)]
+        action = np.concatenate(per_agent) if self.flat_actions else {agent_uid(i): a for i, a in enumerate(per_agent)}
         _, _, _, _, info = self.env.step(action)
         self.steps += 1
         self.last_info = info

@@ -1,0 +1,166 @@
+"""Generate expert demonstrations: one ManiSkill h5 + json per successful seed.
+
+Layout of `out` (per task): ``<Task>/seed_<seed>.h5`` + ``.json`` for each kept demo and
+``<Task>/seed_<seed>.failed.json`` (the failure reason) for each failed seed, plus
+``<Task>/manifest.json`` (seeds used, lengths, timing). Seeds are tried in order from
+`seed_start`; the result is the first `num` successful seeds, whatever the number of workers.
+Re-running resumes: seeds with a demo or a failure record are not run again.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from clsdp.envs.registry import task_spec
+from clsdp.seeds import check_demo_seeds
+
+_WORKER_ENV = None
+"""The one env of a worker process (built once by `_init_worker`, reset for every seed)."""
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """What to generate."""
+
+    task: str
+    num: int
+    """Successful demos wanted."""
+    out: Path
+    seed_start: int = 0
+    workers: int = 1
+    camera_height: int = 240
+    camera_width: int = 320
+    render_profile: str = "fast"
+    max_attempts: int | None = None
+    """Give up after this many seeds (default: 2 * num + 10)."""
+
+    @property
+    def task_dir(self) -> Path:
+        return self.out / task_spec(self.task).name
+
+    @property
+    def attempts(self) -> int:
+        return self.max_attempts if self.max_attempts is not None else 2 * self.num + 10
+
+
+@dataclass(frozen=True)
+class SeedOutcome:
+    seed: int
+    success: bool
+    steps: int
+    seconds: float
+    failure: str = ""
+
+
+def demo_path(task_dir: Path, seed: int) -> Path:
+    return task_dir / f"seed_{seed:07d}.h5"
+
+
+def failure_path(task_dir: Path, seed: int) -> Path:
+    return task_dir / f"seed_{seed:07d}.failed.json"
+
+
+def _known_outcome(task_dir: Path, seed: int) -> SeedOutcome | None:
+    if demo_path(task_dir, seed).exists() and demo_path(task_dir, seed).with_suffix(".json").exists():
+        episode = json.loads(demo_path(task_dir, seed).with_suffix(".json").read_text())["episodes"][0]
+        return SeedOutcome(seed, True, int(episode["elapsed_steps"]), 0.0)
+    if failure_path(task_dir, seed).exists():
+        return SeedOutcome(**json.loads(failure_path(task_dir, seed).read_text()))
+    return None
+
+
+def _init_worker(config: DemoConfig) -> None:
+    global _WORKER_ENV
+    from clsdp.envs.make import make_env
+
+    _WORKER_ENV = make_env(config.task, obs_mode="rgb", render_profile=config.render_profile,
+                           camera_size=(config.camera_height, config.camera_width))
+
+
+def _run_seed(args: tuple[DemoConfig, int]) -> SeedOutcome:
+    from clsdp.experts.record import EpisodeRecorder
+    from clsdp.experts.solve import run_expert
+
+    config, seed = args
+    recorder = EpisodeRecorder(_WORKER_ENV, config.task_dir, f"seed_{seed:07d}", f"clsdp scripted expert, seed {seed}")
+    result = run_expert(recorder, seed)
+    recorder.finish(keep=result.success)
+    outcome = SeedOutcome(seed, result.success, result.steps, result.seconds, result.failure)
+    if not result.success:
+        tmp = failure_path(config.task_dir, seed).with_suffix(".partial")
+        tmp.write_text(json.dumps(asdict(outcome)))
+        os.replace(tmp, failure_path(config.task_dir, seed))
+    return outcome
+
+
+def generate_demos(config: DemoConfig) -> dict:
+    """Run the expert until `config.num` seeds succeeded; return the manifest (also written)."""
+    check_demo_seeds(config.seed_start, config.attempts)
+    if config.num <= 0 or config.workers <= 0:
+        raise ValueError(f"num and workers must be positive, got num={config.num}, workers={config.workers}")
+    config.task_dir.mkdir(parents=True, exist_ok=True)
+    seeds = range(config.seed_start, config.seed_start + config.attempts)
+    outcomes = {s: o for s in seeds if (o := _known_outcome(config.task_dir, s)) is not None}
+    start = time.perf_counter()
+    todo = [s for s in seeds if s not in outcomes]
+    with tqdm(total=config.num, desc=f"{config.task} demos", unit="demo") as bar:
+        bar.update(min(config.num, _successes_in_order(outcomes, seeds)))
+        context = mp.get_context("spawn")
+        with context.Pool(config.workers, initializer=_init_worker, initargs=(config,)) as pool:
+            for outcome in pool.imap(_run_seed, ((config, s) for s in todo)):
+                outcomes[outcome.seed] = outcome
+                bar.n = min(config.num, _successes_in_order(outcomes, seeds))
+                bar.refresh()
+                if _successes_in_order(outcomes, seeds) >= config.num:
+                    pool.terminate()
+                    break
+    for partial in config.task_dir.glob(".*.partial.*"):  # episodes cut short by terminate()
+        partial.unlink()
+    return _write_manifest(config, outcomes, seeds, time.perf_counter() - start)
+
+
+def _successes_in_order(outcomes: dict[int, SeedOutcome], seeds: range) -> int:
+    """Successes among the leading run of seeds that all have an outcome (no gaps)."""
+    count = 0
+    for seed in seeds:
+        if seed not in outcomes:
+            break
+        count += outcomes[seed].success
+    return count
+
+
+def _write_manifest(config: DemoConfig, outcomes: dict[int, SeedOutcome], seeds: range, seconds: float) -> dict:
+    kept, tried = [], []
+    for seed in seeds:
+        if seed not in outcomes or len(kept) == config.num:
+            break
+        tried.append(seed)
+        if outcomes[seed].success:
+            kept.append(seed)
+    for seed, outcome in outcomes.items():  # successes past the n-th (finished in flight)
+        if outcome.success and seed not in kept and seed > (kept[-1] if kept else -1):
+            demo_path(config.task_dir, seed).unlink(missing_ok=True)
+            demo_path(config.task_dir, seed).with_suffix(".json").unlink(missing_ok=True)
+    if len(kept) < config.num:
+        raise RuntimeError(f"{config.task}: only {len(kept)} of {config.num} demos succeeded in {len(tried)} seeds; see {config.task_dir}")
+    manifest = {
+        "task": task_spec(config.task).name,
+        "demo_seeds": kept,
+        "failed_seeds": [s for s in tried if not outcomes[s].success],
+        "mean_steps": sum(outcomes[s].steps for s in kept) / len(kept),
+        "camera_hw": [config.camera_height, config.camera_width],
+        "render_profile": config.render_profile,
+        "workers": config.workers,
+        "seconds_this_run": seconds,
+    }
+    tmp = config.task_dir / "manifest.json.partial"
+    tmp.write_text(json.dumps(manifest, indent=2))
+    os.replace(tmp, config.task_dir / "manifest.json")
+    return manifest
