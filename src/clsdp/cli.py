@@ -16,11 +16,13 @@ import sys
 COMMANDS: dict[str, tuple[str, str]] = {
     "tasks": ("clsdp.envs.commands", "List the registered RoboFactory tasks."),
     "rollout": ("clsdp.envs.rollout", "Run a short rollout; write a video and every agent's camera."),
+    "render-compare": ("clsdp.envs.render_compare", "Picture of one scene with stock vs fast Panda meshes."),
     "data": ("clsdp.data.commands", "Build the zarr training dataset from ManiSkill demo files (h5 + json)."),
     "demos": ("clsdp.experts.commands", "Generate expert demos (ManiSkill h5 + json); `demos report` rates the experts."),
     "bench": ("clsdp.bench", "Benchmarks: env stepping (fast vs stock render), training, inference."),
     "train": ("clsdp.training.cli", "Train CLS-DP stage 1 (contextualizer) or 2 (action-expert) per agent."),
     "info": ("clsdp.info", "Parameter counts per module of the CLS-DP models for each preset."),
+    "report": ("clsdp.evaluation.report", "Table II / III (markdown, JSON, plot) from evaluation results files."),
 }
 """Command name -> (module with a `run(argv)` function, one-line summary)."""
 

@@ -110,6 +110,8 @@ def generate_demos(config: DemoConfig) -> dict:
     outcomes = {s: o for s in seeds if (o := _known_outcome(config.task_dir, s)) is not None}
     start = time.perf_counter()
     todo = [s for s in seeds if s not in outcomes]
+    if _successes_in_order(outcomes, seeds) >= config.num:  # resumed and already complete
+        return _write_manifest(config, outcomes, seeds, time.perf_counter() - start)
     with tqdm(total=config.num, desc=f"{config.task} demos", unit="demo") as bar:
         bar.update(min(config.num, _successes_in_order(outcomes, seeds)))
         context = mp.get_context("spawn")

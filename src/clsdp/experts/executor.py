@@ -95,7 +95,9 @@ class MultiArmExecutor:
         result = planner.plan_screw(goal, start, time_step=dt)
         if result["status"] == "Success":
             return np.asarray(result["position"])[:, :ARM_DOF]
-        status, solutions = planner.IK(planner.transform_goal_to_wrt_base(goal), start)
+        # One IK start (the current joints): mplib's random restarts draw from a process-wide
+        # RNG, which would make a seed's demo depend on the episodes run before it.
+        status, solutions = planner.IK(planner.transform_goal_to_wrt_base(goal), start, n_init_qpos=1)
         if status != "Success":
             raise PlanningError(f"{phase}: no path for {agent_uid(agent_index)} (screw failed, IK: {status})")
         end = min(solutions, key=lambda q: np.linalg.norm(q[:ARM_DOF] - start[:ARM_DOF]))[:ARM_DOF]

@@ -1,0 +1,58 @@
+"""Pure metrics of evaluation episodes: success rate, Wilson score interval, parameter efficiency.
+
+Reads nothing and writes nothing; `clsdp.evaluation.report` builds the tables from these.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from statistics import fmean
+from typing import Literal
+
+from scipy.stats import norm
+
+from clsdp.evaluation.results import Episode
+
+SuccessKey = Literal["success_once", "success_at_end"]
+SUCCESS_KEYS: tuple[str, ...] = ("success_once", "success_at_end")
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval (without continuity correction) of a binomial proportion.
+
+    Returns (low, high) as fractions in [0, 1]; Newcombe (1998), method 3.
+    """
+    if n <= 0:
+        raise ValueError(f"wilson_interval needs n > 0 trials, got n={n}")
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes must lie in [0, n={n}], got {successes}")
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must lie in (0, 1), got {confidence}")
+    z = float(norm.ppf(0.5 + confidence / 2))
+    p = successes / n
+    denominator = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z / denominator * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    # At p = 0 (p = 1) the low (high) bound is exactly 0 (1); floating point lands just beside it.
+    low = 0.0 if successes == 0 else centre - half
+    high = 1.0 if successes == n else centre + half
+    return low, high
+
+
+def success_rate(episodes: Sequence[Episode], key: SuccessKey = "success_once") -> float:
+    """Fraction of episodes whose `key` flag is true."""
+    if key not in SUCCESS_KEYS:
+        raise ValueError(f"key must be one of {SUCCESS_KEYS}, got {key!r}")
+    if not episodes:
+        raise ValueError("success_rate of no episodes")
+    return sum(getattr(e, key) for e in episodes) / len(episodes)
+
+
+def parameter_efficiency(success_percents: Sequence[float], parameters: float) -> float:
+    """Table III: mean success % over a group's tasks per million parameters."""
+    if not success_percents:
+        raise ValueError("parameter_efficiency of no tasks")
+    if parameters <= 0:
+        raise ValueError(f"parameters must be > 0, got {parameters}")
+    return fmean(success_percents) / (parameters / 1e6)

@@ -1,0 +1,337 @@
+"""`clsdp report`: the paper's Table II (success per task) and Table III (parameter efficiency).
+
+Reads results files (schema `clsdp.eval/1`, see `clsdp.evaluation.results`), one per (task,
+method), and writes `<out>.md`, `<out>.json` (the same numbers) and `<out>.png` (success per task
+and method with Wilson 95% error bars), each atomically. The markdown and JSON are a deterministic
+function of the input files, so re-running reproduces a committed table byte for byte.
+
+    clsdp report --results runs/eval --out docs/results/report
+    clsdp report --results runs/eval/a.json runs/eval/b.json --key success_at_end
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import shlex
+import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from statistics import fmean
+
+import tyro
+
+from clsdp.envs.registry import TASK_SPECS
+from clsdp.evaluation.metrics import SuccessKey, parameter_efficiency, success_rate, wilson_interval
+from clsdp.evaluation.results import EvalResults, ResultsFileError, atomic_write, load_results_files
+
+REPORT_SCHEMA = "clsdp.report/1"
+PREFERRED_METHODS: tuple[str, ...] = ("clsdp", "wo_cls", "dp", "large_dp")
+"""Row order; other methods follow alphabetically."""
+AGENT_GROUPS: dict[int, tuple[str, ...]] = {
+    n: tuple(s.name for s in TASK_SPECS.values() if s.num_agents == n)
+    for n in dict.fromkeys(s.num_agents for s in TASK_SPECS.values())
+}
+"""Agent count -> its tasks, in TASK_SPECS order: the column groups of both tables."""
+MISSING = "–"
+
+
+class ReportError(ValueError):
+    """Results files that cannot be combined into one report (duplicates, conflicting labels)."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    """Table II: one method on one task."""
+
+    source: str
+    successes: int
+    episodes: int
+    percent: float
+    low: float
+    """Wilson 95% bounds, in percent."""
+    high: float
+
+
+@dataclass(frozen=True)
+class MethodRow:
+    """Table II: one method over the tasks."""
+
+    method: str
+    label: str
+    cells: dict[str, Cell]
+    """Task name -> cell, for the tasks with results."""
+
+    @property
+    def total(self) -> float:
+        """Mean success % over the tasks present."""
+        return fmean(c.percent for c in self.cells.values())
+
+
+@dataclass(frozen=True)
+class GroupEfficiency:
+    """Table III: one method on the tasks of one agent count."""
+
+    tasks: tuple[str, ...]
+    """The group's tasks with results."""
+    tasks_in_group: int
+    success: float
+    """Mean success % over `tasks`."""
+    parameters: float
+    """Mean over `tasks` of the counted parameters (they differ only if the tasks' models do)."""
+    efficiency: float
+    """success / (parameters in millions)."""
+
+
+@dataclass(frozen=True)
+class EfficiencyRow:
+    """Table III: one method, counting deployment (+ training-only, the "+K" row) parameters."""
+
+    method: str
+    label: str
+    with_training_only: bool
+    groups: dict[int, GroupEfficiency]
+    """Agent count -> numbers, for the groups with results."""
+
+
+@dataclass(frozen=True)
+class Report:
+    """Both tables and the results they come from."""
+
+    key: SuccessKey
+    results: tuple[tuple[str, EvalResults], ...]
+    """(file, results), sorted by file."""
+    table_ii: tuple[MethodRow, ...]
+    table_iii: tuple[EfficiencyRow, ...]
+
+
+def method_order(methods: Iterable[str]) -> list[str]:
+    """PREFERRED_METHODS first, in that order, then the others alphabetically."""
+    rank = {m: i for i, m in enumerate(PREFERRED_METHODS)}
+    return sorted(set(methods), key=lambda m: (rank.get(m, len(rank)), m))
+
+
+def _cell(source: str, results: EvalResults, key: SuccessKey) -> Cell:
+    n = len(results.episodes)
+    successes = round(success_rate(results.episodes, key) * n)
+    low, high = wilson_interval(successes, n)
+    return Cell(source, successes, n, 100 * successes / n, 100 * low, 100 * high)
+
+
+def _efficiency(row: MethodRow, by_task: dict[str, EvalResults], with_training_only: bool) -> EfficiencyRow:
+    groups = {}
+    for num_agents, group_tasks in AGENT_GROUPS.items():
+        tasks = tuple(t for t in group_tasks if t in row.cells)
+        if not tasks:
+            continue
+        params = [by_task[t].parameters for t in tasks]
+        counts = [p.deployment + (p.training_only if with_training_only else 0) for p in params]
+        success = [row.cells[t].percent for t in tasks]
+        groups[num_agents] = GroupEfficiency(tasks, len(group_tasks), fmean(success), fmean(counts),
+                                             parameter_efficiency(success, fmean(counts)))
+    return EfficiencyRow(row.method, row.label, with_training_only, groups)
+
+
+def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "success_once") -> Report:
+    """Group results by (task, method) and compute both tables; raises ReportError."""
+    if not loaded:
+        raise ReportError("no results files (schema clsdp.eval/1) found")
+    loaded = sorted(loaded, key=lambda item: item[0].as_posix())
+    by_method: dict[str, dict[str, tuple[str, EvalResults]]] = {}
+    for path, results in loaded:
+        tasks = by_method.setdefault(results.method, {})
+        if results.task in tasks:
+            raise ReportError(f"{path}: a second result for ({results.task}, {results.method}); "
+                              f"the first is {tasks[results.task][0]}")
+        label_file, first = next(iter(tasks.values()), (str(path), results))
+        if first.method_label != results.method_label:
+            raise ReportError(f"{path}: method_label {results.method_label!r} of method {results.method!r} "
+                              f"differs from {first.method_label!r} in {label_file}")
+        tasks[results.task] = (str(path), results)
+    table_ii, table_iii = [], []
+    for method in method_order(by_method):
+        entries = by_method[method]
+        by_task = {t: r for t, (_, r) in entries.items()}
+        cells = {t: _cell(entries[t][0], entries[t][1], key) for t in TASK_SPECS if t in entries}
+        row = MethodRow(method, next(iter(by_task.values())).method_label, cells)
+        table_ii.append(row)
+        table_iii.append(_efficiency(row, by_task, with_training_only=False))
+        if any(r.parameters.training_only for r in by_task.values()):
+            table_iii.append(_efficiency(row, by_task, with_training_only=True))
+    return Report(key, tuple((str(p), r) for p, r in loaded), tuple(table_ii), tuple(table_iii))
+
+
+def _range(values: Iterable[int]) -> str:
+    values = sorted(set(values))
+    return f"{values[0]}" if len(values) == 1 else f"{values[0]}–{values[-1]}"
+
+
+def _row_label(row: EfficiencyRow) -> str:
+    return f"{row.label} +K" if row.with_training_only else row.label
+
+
+def _header(report: Report, command: str) -> list[str]:
+    results = [r for _, r in report.results]
+    seed_sets = {tuple(sorted(e.seed for e in r.episodes)) for r in results}
+    seeds = _range(e.seed for r in results for e in r.episodes)
+    encoders = sorted({r.encoder for r in results})
+    lines = [
+        "# CLS-DP evaluation report",
+        "",
+        f"Produced by `{command}` from {len(results)} results files (listed under Sources).",
+        "",
+        f"- Success metric: `{report.key}` (RoboFactory reports `success_once`), "
+        "as `success% [Wilson 95% interval]`.",
+        f"- Episodes per cell: {_range(len(r.episodes) for r in results)}.",
+        f"- Seeds: {seeds}" + ("" if len(seed_sets) == 1 else " (the seed sets differ between cells)") + ".",
+        f"- Instruction split: {', '.join(sorted({r.instruction_split for r in results}))}.",
+        f"- Preset: {', '.join(sorted({r.preset for r in results}))}.",
+        f"- Encoders: {', '.join(f'`{e}`' for e in encoders)}.",
+    ]
+    not_siglip = [e for e in encoders if "siglip" not in e.lower()]
+    if not_siglip:
+        lines += ["", f"> **Not comparable to the paper:** these results use "
+                      f"{', '.join(f'`{e}`' for e in not_siglip)}, not the paper's SigLIP encoders "
+                      "(e.g. the cpu preset's offline encoders)."]
+    return lines
+
+
+def _table_ii(report: Report) -> list[str]:
+    header = ["method"]
+    for num_agents, tasks in AGENT_GROUPS.items():
+        header += [f"{num_agents} agents: {tasks[0]}", *tasks[1:]]
+    lines = ["## Table II: success rate per task (%)", "",
+             "| " + " | ".join([*header, "Total"]) + " |", "|" + "---|" * (len(header) + 1)]
+    for row in report.table_ii:
+        cells = [f"{c.percent:.1f} [{c.low:.1f}, {c.high:.1f}]" if (c := row.cells.get(t)) else MISSING
+                 for t in TASK_SPECS]
+        total = f"{row.total:.1f}"
+        if len(row.cells) < len(TASK_SPECS):
+            total += f" ({len(row.cells)}/{len(TASK_SPECS)} tasks)"
+        lines.append("| " + " | ".join([row.label, *cells, total]) + " |")
+    return lines
+
+
+def _table_iii(report: Report) -> list[str]:
+    header = ["method"]
+    for num_agents in AGENT_GROUPS:
+        header += [f"{num_agents} agents: success %", "params (M)", "% / M params"]
+    lines = ["## Table III: parameter efficiency", "",
+             "Mean success % over the group's tasks, deployment parameters of the team in millions, and "
+             "their ratio. A \"+K\" row also counts the training-only parameters (CLS-DP's kinematics "
+             "encoder and decoder).", "",
+             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for row in report.table_iii:
+        cells = [_row_label(row)]
+        for num_agents in AGENT_GROUPS:
+            g = row.groups.get(num_agents)
+            if g is None:
+                cells += [MISSING] * 3
+                continue
+            partial = "" if len(g.tasks) == g.tasks_in_group else f" ({len(g.tasks)}/{g.tasks_in_group} tasks)"
+            cells += [f"{g.success:.1f}{partial}", f"{g.parameters / 1e6:.2f}", f"{g.efficiency:.3f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def _sources(report: Report) -> list[str]:
+    lines = ["## Sources", "", "| file | task | method | episodes | split | preset | encoder | commit | checkpoint |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for path, r in report.results:
+        lines.append(f"| `{path}` | {r.task} | {r.method} | {len(r.episodes)} | {r.instruction_split} | "
+                     f"{r.preset} | `{r.encoder}` | `{r.commit}` | `{r.checkpoint}` |")
+    return lines
+
+
+def render_markdown(report: Report, command: str) -> str:
+    """The report as markdown: header, Table II, Table III, sources."""
+    parts = [_header(report, command), _table_ii(report), _table_iii(report), _sources(report)]
+    return "\n\n".join("\n".join(p) for p in parts) + "\n"
+
+
+def _r(x: float) -> float:
+    return round(x, 4)
+
+
+def report_dict(report: Report, command: str) -> dict:
+    """The numbers of both tables as JSON-ready data."""
+    return {
+        "schema": REPORT_SCHEMA,
+        "command": command,
+        "key": report.key,
+        "sources": [{"file": p, "task": r.task, "method": r.method, "episodes": len(r.episodes),
+                     "instruction_split": r.instruction_split, "preset": r.preset, "encoder": r.encoder,
+                     "commit": r.commit, "checkpoint": r.checkpoint} for p, r in report.results],
+        "table_ii": [{"method": row.method, "label": row.label, "total_percent": _r(row.total),
+                      "cells": {t: {"successes": c.successes, "episodes": c.episodes, "percent": _r(c.percent),
+                                    "wilson95_low": _r(c.low), "wilson95_high": _r(c.high), "file": c.source}
+                                for t, c in row.cells.items()}}
+                     for row in report.table_ii],
+        "table_iii": [{"method": row.method, "label": _row_label(row), "with_training_only": row.with_training_only,
+                       "groups": {str(n): {"tasks": list(g.tasks), "success_percent": _r(g.success),
+                                           "parameters": _r(g.parameters), "percent_per_million": _r(g.efficiency)}
+                                  for n, g in row.groups.items()}}
+                      for row in report.table_iii],
+    }
+
+
+def render_plot(report: Report) -> bytes:
+    """PNG: grouped bars of success % per task and method, with Wilson 95% error bars."""
+    from matplotlib.figure import Figure  # no pyplot: no global backend state
+
+    tasks = [t for t in TASK_SPECS if any(t in row.cells for row in report.table_ii)]
+    fig = Figure(figsize=(max(6.0, 1.6 * len(tasks) + 2), 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    width = 0.8 / len(report.table_ii)
+    for i, row in enumerate(report.table_ii):
+        xs = [j + (i - (len(report.table_ii) - 1) / 2) * width for j, t in enumerate(tasks) if t in row.cells]
+        cells = [row.cells[t] for t in tasks if t in row.cells]
+        errors = [[c.percent - c.low for c in cells], [c.high - c.percent for c in cells]]
+        ax.bar(xs, [c.percent for c in cells], width, yerr=errors, capsize=3, label=row.label)
+    ax.set_xticks(range(len(tasks)), [f"{t}\n({TASK_SPECS[t].num_agents} agents)" for t in tasks], fontsize=8)
+    ax.set_ylim(0, 105)
+    ax.set_ylabel(f"{report.key} (%)")
+    encoders = ", ".join(sorted({r.encoder for _, r in report.results}))
+    ax.set_title(f"Success with Wilson 95% intervals; encoders: {encoders}", fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=120, metadata={"Software": None})
+    return buffer.getvalue()
+
+
+def make_report(paths: Sequence[Path], out: Path, key: SuccessKey = "success_once",
+                command: str = "clsdp report") -> Report:
+    """Load, build and write `<out>.md`, `<out>.json`, `<out>.png`; writes nothing on bad input."""
+    report = build_report(load_results_files(paths), key)
+    texts = {".md": render_markdown(report, command),
+             ".json": json.dumps(report_dict(report, command), indent=2) + "\n"}
+    png = render_plot(report)
+    for suffix, text in texts.items():
+        atomic_write(out.with_name(out.name + suffix), text)
+    atomic_write(out.with_name(out.name + ".png"), png)
+    return report
+
+
+@dataclass
+class ReportArgs:
+    """Table II (success per task) and Table III (parameter efficiency) from results files."""
+
+    results: tuple[Path, ...]
+    """Results files, or folders searched recursively for them."""
+    out: Path = Path("docs/results/report")
+    """Writes <out>.md, <out>.json and <out>.png."""
+    key: SuccessKey = "success_once"
+    """Episode flag that counts as success."""
+
+
+def run(argv: list[str]) -> None:
+    args = tyro.cli(ReportArgs, args=argv, prog="clsdp report")
+    command = shlex.join(["clsdp", "report", "--results", *map(str, args.results),
+                          "--out", str(args.out), "--key", args.key])
+    try:
+        make_report(args.results, args.out, args.key, command)
+    except (ResultsFileError, ReportError) as error:
+        print(f"clsdp report: error: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
+    print(f"wrote {args.out}.md, {args.out}.json, {args.out}.png")

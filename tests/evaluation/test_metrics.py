@@ -1,0 +1,62 @@
+"""Wilson interval against published values, success rate and parameter efficiency by hand."""
+
+import pytest
+
+from clsdp.evaluation.metrics import parameter_efficiency, success_rate, wilson_interval
+from clsdp.evaluation.results import Episode
+
+
+@pytest.mark.parametrize(
+    ("successes", "n", "low", "high"),
+    [
+        # Newcombe (1998), Stat. Med. 17:857, Table I, method 3 (Wilson score, no continuity correction).
+        (81, 263, 0.2553, 0.3662),
+        (15, 148, 0.0624, 0.1605),
+        (0, 20, 0.0, 0.1611),
+        (1, 29, 0.0061, 0.1718),
+        # By hand: z = 1.959964, centre = (p + z²/2n) / (1 + z²/n), half = z/(1 + z²/n) sqrt(p(1-p)/n + z²/4n²).
+        (0, 10, 0.0, 0.2775),
+        (10, 10, 0.7225, 1.0),
+        (5, 10, 0.2366, 0.7634),
+        (81, 100, 0.7222, 0.8749),
+    ],
+)
+def test_wilson_interval_matches_published_values(successes: int, n: int, low: float, high: float) -> None:
+    got = wilson_interval(successes, n)
+    assert got == pytest.approx((low, high), abs=5e-5)
+    assert 0.0 <= got[0] <= successes / n <= got[1] <= 1.0
+
+
+def test_wilson_interval_widens_with_confidence() -> None:
+    low95, high95 = wilson_interval(5, 10, 0.95)
+    low99, high99 = wilson_interval(5, 10, 0.99)
+    assert low99 < low95 and high99 > high95
+
+
+@pytest.mark.parametrize(("successes", "n", "confidence"), [(0, 0, 0.95), (3, 2, 0.95), (-1, 2, 0.95), (1, 2, 1.0)])
+def test_wilson_interval_rejects_bad_arguments(successes: int, n: int, confidence: float) -> None:
+    with pytest.raises(ValueError):
+        wilson_interval(successes, n, confidence)
+
+
+def _episode(seed: int, once: bool, end: bool) -> Episode:
+    return Episode(seed=seed, instruction="lift it", success_once=once, success_at_end=end, length=10)
+
+
+def test_success_rate_counts_the_chosen_flag() -> None:
+    episodes = [_episode(0, True, True), _episode(1, True, False), _episode(2, False, False), _episode(3, True, False)]
+    assert success_rate(episodes) == 0.75
+    assert success_rate(episodes, key="success_at_end") == 0.25
+    with pytest.raises(ValueError):
+        success_rate([])
+    with pytest.raises(ValueError):
+        success_rate(episodes, key="length")  # type: ignore[arg-type]
+
+
+def test_parameter_efficiency_is_mean_percent_per_million() -> None:
+    assert parameter_efficiency([50.0, 70.0, 90.0], 2_000_000) == pytest.approx(35.0)
+    assert parameter_efficiency([40.0], 500_000) == pytest.approx(80.0)
+    with pytest.raises(ValueError):
+        parameter_efficiency([], 1_000_000)
+    with pytest.raises(ValueError):
+        parameter_efficiency([50.0], 0)

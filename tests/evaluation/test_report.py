@@ -1,0 +1,158 @@
+"""Results files (round trip, validation) and `clsdp report`: determinism, cell values, bad input."""
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+
+from clsdp.evaluation.report import method_order, run
+from clsdp.evaluation.results import (
+    SCHEMA,
+    EvalResults,
+    ResultsFileError,
+    load_results,
+    load_results_files,
+    save_results,
+)
+from clsdp.seeds import EVAL_SEED_START
+
+OFFLINE = "offline-minilm-l6(frozen)+scratch-resnet18gn-w16(trained)"
+
+
+def _results(task: str, method: str, successes: int, n: int, num_agents: int = 2, training_only: int = 0) -> dict:
+    labels = {"clsdp": "CLS-DP (ours)", "dp": "DP"}
+    return {
+        "schema": SCHEMA, "task": task, "num_agents": num_agents, "method": method,
+        "method_label": labels.get(method, method), "preset": "cpu", "encoder": OFFLINE,
+        "checkpoint": f"runs/{method}/{task}", "config": {"horizon": 16}, "commit": "abc1234",
+        "instruction_split": "heldout",
+        "parameters": {"deployment": 2_000_000, "training_only": training_only},
+        "episodes": [{"seed": EVAL_SEED_START + i, "instruction": "lift the barrier together",
+                      "success_once": i < successes, "success_at_end": i < successes - 1, "length": 100 + i}
+                     for i in range(n)],
+    }
+
+
+def _write(path: Path, data: dict) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data))
+    return path
+
+
+@pytest.fixture
+def results_dir(tmp_path: Path) -> Path:
+    root = tmp_path / "runs"
+    _write(root / "clsdp" / "LiftBarrier.json", _results("LiftBarrier", "clsdp", 5, 10, training_only=500_000))
+    _write(root / "dp" / "LiftBarrier.json", _results("LiftBarrier", "dp", 0, 10))
+    _write(root / "dp" / "train_config.json", {"lr": 1e-4})  # not a results file: skipped
+    return root
+
+
+def test_save_and_load_round_trip(tmp_path: Path) -> None:
+    results = EvalResults.from_dict(_results("TakePhoto", "dp", 3, 4, num_agents=4))
+    save_results(results, tmp_path / "r.json")
+    assert load_results(tmp_path / "r.json") == results
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temp file left behind
+
+
+def test_report_is_deterministic_and_has_the_right_cells(results_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "docs" / "report"
+    argv = ["--results", str(results_dir), "--out", str(out)]
+    run(argv)
+    first = {s: out.with_name(out.name + s).read_bytes() for s in (".md", ".json")}
+    run(argv)
+    assert {s: out.with_name(out.name + s).read_bytes() for s in (".md", ".json")} == first
+    assert out.with_name("report.png").read_bytes().startswith(b"\x89PNG")
+
+    md = first[".md"].decode()
+    # 5/10: Wilson 95% [23.66, 76.34]; 0/10: [0, 27.75]. Other tasks have no results.
+    assert "| CLS-DP (ours) | 50.0 [23.7, 76.3] | – | – | – | – | – | 50.0 (1/6 tasks) |" in md
+    assert "| DP | 0.0 [0.0, 27.8] | – |" in md
+    assert md.index("| CLS-DP (ours) |") < md.index("| DP |")
+    # Table III, 2 agents: 50% / 2.0M = 25; +K counts 0.5M training-only parameters: 50 / 2.5 = 20.
+    assert "| CLS-DP (ours) | 50.0 (1/3 tasks) | 2.00 | 25.000 | – | – | – | – | – | – |" in md
+    assert "| CLS-DP (ours) +K | 50.0 (1/3 tasks) | 2.50 | 20.000 |" in md
+    assert "| DP +K |" not in md
+    assert "**Not comparable to the paper:**" in md and OFFLINE in md
+    assert f"Seeds: {EVAL_SEED_START}–{EVAL_SEED_START + 9}." in md and "Episodes per cell: 10." in md
+    assert "train_config.json" not in md
+
+    report = json.loads(first[".json"])
+    cell = report["table_ii"][0]["cells"]["LiftBarrier"]
+    assert (cell["successes"], cell["episodes"]) == (5, 10)
+    assert cell["wilson95_low"] == pytest.approx(23.66, abs=0.01)
+    assert cell["wilson95_high"] == pytest.approx(76.34, abs=0.01)
+
+
+def test_success_at_end_key(results_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "end"
+    run(["--results", str(results_dir), "--out", str(out), "--key", "success_at_end"])
+    cell = json.loads(out.with_name("end.json").read_text())["table_ii"][0]["cells"]["LiftBarrier"]
+    assert cell["successes"] == 4
+
+
+def test_method_order() -> None:
+    got = method_order(["zeta", "dp", "clsdp", "alpha", "large_dp", "dp"])
+    assert got == ["clsdp", "dp", "large_dp", "alpha", "zeta"]
+
+
+def _break(data: dict, how: str) -> dict:
+    data = copy.deepcopy(data)
+    if how == "missing field":
+        del data["encoder"]
+    elif how == "wrong type":
+        data["episodes"][2]["success_once"] = "yes"
+    elif how == "empty episodes":
+        data["episodes"] = []
+    elif how == "unknown task":
+        data["task"] = "JuggleCubes"
+    return data
+
+
+@pytest.mark.parametrize(("how", "names"), [("missing field", "'encoder'"),
+                                            ("wrong type", "episodes[2].success_once"),
+                                            ("empty episodes", "episodes"),
+                                            ("unknown task", "JuggleCubes")])
+def test_bad_input_exits_2_naming_file_and_field(results_dir: Path, tmp_path: Path, how: str, names: str,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    bad = _write(results_dir / "bad.json", _break(_results("PlaceFood", "clsdp", 1, 3), how))
+    out = tmp_path / "out" / "report"
+    with pytest.raises(SystemExit) as exit_info:
+        run(["--results", str(results_dir), "--out", str(out)])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(bad) in err and names in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_duplicate_task_method_is_an_error(results_dir: Path, tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    again = _write(tmp_path / "again.json", _results("LiftBarrier", "dp", 3, 10))
+    with pytest.raises(SystemExit) as exit_info:
+        run(["--results", str(results_dir), str(again), "--out", str(tmp_path / "report")])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "second result for (LiftBarrier, dp)" in err and "again.json" in err
+    assert not list(tmp_path.glob("report*"))
+
+
+def test_loader_validates_consistency(tmp_path: Path) -> None:
+    wrong_agents = _write(tmp_path / "a.json", _results("TakePhoto", "dp", 1, 2, num_agents=2))
+    with pytest.raises(ResultsFileError, match=r"a\.json: num_agents: TakePhoto has 4 agents"):
+        load_results(wrong_agents)
+    data = _results("LiftBarrier", "dp", 1, 2)
+    data["episodes"][1]["seed"] = data["episodes"][0]["seed"]
+    with pytest.raises(ResultsFileError, match="appears more than once"):
+        load_results(_write(tmp_path / "b.json", data))
+    data = _results("LiftBarrier", "dp", 1, 2)
+    data["episodes"][0]["success_once"] = False  # success at the end implies success once
+    data["episodes"][0]["success_at_end"] = True
+    with pytest.raises(ResultsFileError, match=r"episodes\[0\]: success_at_end"):
+        load_results(_write(tmp_path / "c.json", data))
+    _write(tmp_path / "d" / "x.json", {**_results("LiftBarrier", "dp", 1, 2), "schema": "clsdp.eval/2"})
+    with pytest.raises(ResultsFileError, match="unsupported version"):
+        load_results_files([tmp_path / "d"])
+    other = _write(tmp_path / "e.json", {"lr": 1})
+    with pytest.raises(ResultsFileError, match="not a results file"):
+        load_results_files([other])
