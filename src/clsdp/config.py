@@ -1,0 +1,137 @@
+"""Experiment presets (`cpu`, `paper`) and their JSON form, saved next to every checkpoint.
+
+`paper` follows the CLS-DP paper: frozen SigLIP ViT-B/16 prior encoders, latent 256, feature
+768, K=100, H=8, L=3, 6 executed steps, Adam 1e-4 with warm-up + cosine, batch 32 (512 for the
+contextualizer), 100 epochs. `cpu` shrinks everything to run on a 2-core CPU; its prior encoders
+are NOT SigLIP (frozen offline MiniLM-L6 text + a ResNet-18-GN trained from scratch), which
+`ExperimentConfig.prior_encoder_name` states in every checkpoint and results file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from clsdp.models.action_expert import ActionExpertConfig, DiffusionConfig
+from clsdp.models.contextualizer import ContextualizerConfig
+from clsdp.models.dims import TaskDims
+from clsdp.models.encoders import MINILM_PACKAGE, PriorEncoderConfig, ResNetConfig
+from clsdp.models.unet import UNetConfig
+from clsdp.training.config import TrainConfig
+
+
+@dataclass
+class ExperimentConfig:
+    """Everything needed to rebuild both stages of one agent's CLS-DP model."""
+
+    preset: str
+    contextualizer: ContextualizerConfig
+    action_expert: ActionExpertConfig
+    stage1: TrainConfig = field(default_factory=lambda: TrainConfig(batch_size=512))
+    stage2: TrainConfig = field(default_factory=TrainConfig)
+
+    def __post_init__(self) -> None:
+        if self.contextualizer.dims != self.action_expert.dims:
+            raise ValueError("contextualizer.dims and action_expert.dims must be equal")
+        if self.action_expert.use_latent and self.contextualizer.latent_dim != self.action_expert.latent_dim:
+            raise ValueError("contextualizer.latent_dim and action_expert.latent_dim must be equal")
+
+    @property
+    def dims(self) -> TaskDims:
+        return self.action_expert.dims
+
+    @property
+    def prior_encoder_name(self) -> str:
+        return self.contextualizer.prior_encoders.name
+
+    def with_dims(self, **changes: int) -> ExperimentConfig:
+        """Copy with TaskDims fields replaced in both model configs (e.g. num_agents from the data)."""
+        dims = dataclasses.replace(self.dims, **changes)
+        return dataclasses.replace(
+            self,
+            contextualizer=dataclasses.replace(self.contextualizer, dims=dims),
+            action_expert=dataclasses.replace(self.action_expert, dims=dims),
+        )
+
+
+def cpu_preset() -> ExperimentConfig:
+    """Small enough to train on a 2-core CPU: 64 px images, latent 32, U-Net (64, 128)."""
+    dims = TaskDims(num_agents=2, history=3, horizon=8, n_action_steps=6, image_size=64)
+    prior_resnet = ResNetConfig(width=16, stem_pool=False)
+    encoders = PriorEncoderConfig(
+        kind="minilm+scratch-resnet", pretrained_path=MINILM_PACKAGE, max_text_tokens=16, scratch_resnet=prior_resnet
+    )
+    ctx = ContextualizerConfig(
+        dims=dims, prior_encoders=encoders, latent_dim=32, d_model=64, n_heads=4,
+        fusion_layers=1, encoder_layers=2, decoder_layers=2,
+    )
+    expert = ActionExpertConfig(
+        dims=dims, image_encoder=ResNetConfig(width=16, stem_pool=True), image_feature_dim=64, latent_dim=32,
+        unet=UNetConfig(down_dims=(64, 128), kernel_size=5, n_groups=8, step_embed_dim=32, attn_heads=4),
+        diffusion=DiffusionConfig(num_train_timesteps=100),
+    )
+    return ExperimentConfig(
+        preset="cpu", contextualizer=ctx, action_expert=expert,
+        stage1=TrainConfig(steps=2000, batch_size=64, warmup_steps=100, checkpoint_every=250),
+        stage2=TrainConfig(steps=2000, batch_size=32, warmup_steps=100, checkpoint_every=250),
+    )
+
+
+def paper_preset() -> ExperimentConfig:
+    """The paper's hyperparameters (needs the SigLIP weights on disk and a GPU)."""
+    dims = TaskDims(num_agents=2, history=3, horizon=8, n_action_steps=6, image_size=224)
+    encoders = PriorEncoderConfig(kind="siglip", pretrained_path="google/siglip-base-patch16-224", max_text_tokens=64)
+    ctx = ContextualizerConfig(dims=dims, prior_encoders=encoders, latent_dim=256, d_model=768, n_heads=8)
+    expert = ActionExpertConfig(
+        dims=dims, image_encoder=ResNetConfig(width=64, stem_pool=True), image_feature_dim=768, latent_dim=256,
+        unet=UNetConfig(down_dims=(256, 512, 1024), kernel_size=5, n_groups=8, step_embed_dim=128, attn_heads=8),
+        diffusion=DiffusionConfig(num_train_timesteps=100),
+    )
+    return ExperimentConfig(
+        preset="paper", contextualizer=ctx, action_expert=expert,
+        stage1=TrainConfig(epochs=100, batch_size=512, warmup_steps=500),
+        stage2=TrainConfig(epochs=100, batch_size=32, warmup_steps=500),
+    )
+
+
+PRESETS: dict[str, Callable[[], ExperimentConfig]] = {"cpu": cpu_preset, "paper": paper_preset}
+
+
+def to_dict(cfg: ExperimentConfig) -> dict[str, Any]:
+    """JSON-ready dict; `prior_encoder_name` is added for readers (ignored by `from_dict`)."""
+    return {**dataclasses.asdict(cfg), "prior_encoder_name": cfg.prior_encoder_name}
+
+
+def _build(tp: Any, value: Any) -> Any:
+    """Rebuild a value of annotated type `tp` from its JSON form (dataclasses, tuples, unions)."""
+    if dataclasses.is_dataclass(tp):
+        hints = typing.get_type_hints(tp)
+        names = {f.name for f in dataclasses.fields(tp)}
+        return tp(**{k: _build(hints[k], v) for k, v in value.items() if k in names})
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        return tuple(value)
+    if origin in (typing.Union, types.UnionType):
+        for arg in typing.get_args(tp):
+            if dataclasses.is_dataclass(arg) and isinstance(value, dict):
+                return _build(arg, value)
+    return value
+
+
+def from_dict(data: dict[str, Any]) -> ExperimentConfig:
+    """Inverse of `to_dict`."""
+    return _build(ExperimentConfig, data)
+
+
+def save_config(cfg: ExperimentConfig, path: str | Path, extra: dict[str, Any] | None = None) -> None:
+    """Write `to_dict(cfg)` (plus `extra`, e.g. the stage) as indented JSON."""
+    Path(path).write_text(json.dumps({**to_dict(cfg), **(extra or {})}, indent=2))
+
+
+def load_config(path: str | Path) -> ExperimentConfig:
+    return from_dict(json.loads(Path(path).read_text()))

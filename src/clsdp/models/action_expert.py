@@ -1,0 +1,197 @@
+"""Stage 2: the per-agent action-expert, a latent-conditioned diffusion policy.
+
+`ActionExpert` denoises the own action chunk (B, H, d_a) with a conditional 1D U-Net: FiLM on the
+diffusion step + own image features + own proprio over the L-step history, and cross-attention
+to z in the down and mid stages. DDPM (K training steps) from diffusers; DDIM with fewer steps is
+an inference option. `CLSDPAgent` pairs it with the frozen stage-1 prior, from which z is sampled
+with stop-gradient, so it needs only the agent's local observation window and the instruction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import torch
+from diffusers import DDIMScheduler, DDPMScheduler
+from diffusers.utils.torch_utils import randn_tensor
+from torch import nn
+from torch.nn import functional as F
+
+from clsdp.constants import ACTION, ACTION_IS_PAD, INSTRUCTION, OBS_IMAGE, OBS_STATE
+from clsdp.data.normalizer import Normalizer
+from clsdp.models.contextualizer import ContextualizerPrior
+from clsdp.models.dims import TaskDims
+from clsdp.models.encoders import ImageFeatureEncoder, ResNetConfig
+from clsdp.models.unet import ConditionalUnet1D, UNetConfig
+
+
+@dataclass
+class DiffusionConfig:
+    """diffusers scheduler settings, passed through by `make_noise_scheduler`."""
+
+    num_train_timesteps: int = 100
+    """K (paper: 100)."""
+    beta_schedule: str = "squaredcos_cap_v2"
+    prediction_type: Literal["epsilon", "sample"] = "epsilon"
+    clip_sample: bool = True
+    clip_sample_range: float = 1.0
+    sampler: Literal["ddpm", "ddim"] = "ddpm"
+    """Reverse process used by `generate_actions` (DDPM runs all K steps)."""
+    num_inference_steps: int = 100
+    """Reverse steps; must be K for DDPM, may be fewer for DDIM."""
+
+    def __post_init__(self) -> None:
+        if self.sampler == "ddpm" and self.num_inference_steps != self.num_train_timesteps:
+            raise ValueError("DDPM runs all K steps: set num_inference_steps = num_train_timesteps or use ddim")
+        if not 0 < self.num_inference_steps <= self.num_train_timesteps:
+            raise ValueError(f"num_inference_steps must be in [1, {self.num_train_timesteps}]")
+
+
+def make_noise_scheduler(cfg: DiffusionConfig, sampler: str | None = None) -> DDPMScheduler | DDIMScheduler:
+    """A diffusers DDPM or DDIM scheduler keyed by config strings."""
+    kind = sampler or cfg.sampler
+    cls = {"ddpm": DDPMScheduler, "ddim": DDIMScheduler}[kind]
+    return cls(
+        num_train_timesteps=cfg.num_train_timesteps,
+        beta_schedule=cfg.beta_schedule,
+        prediction_type=cfg.prediction_type,
+        clip_sample=cfg.clip_sample,
+        clip_sample_range=cfg.clip_sample_range,
+    )
+
+
+def masked_mse(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor) -> torch.Tensor:
+    """Mean squared error over the non-padded steps: pred, target (B, T, D), is_pad (B, T) -> scalar."""
+    valid = (~is_pad.bool()).unsqueeze(-1).to(pred.dtype)  # (B, T, 1)
+    return (F.mse_loss(pred, target, reduction="none") * valid).sum() / (valid.sum() * pred.shape[-1]).clamp_min(1.0)
+
+
+@dataclass
+class ActionExpertConfig:
+    """The stage-2 policy network of one agent."""
+
+    dims: TaskDims = field(default_factory=TaskDims)
+    image_encoder: ResNetConfig = field(default_factory=ResNetConfig)
+    image_feature_dim: int = 768
+    """Per-frame image feature after the ResNet's MLP."""
+    unet: UNetConfig = field(default_factory=UNetConfig)
+    diffusion: DiffusionConfig = field(default_factory=DiffusionConfig)
+    latent_dim: int = 256
+    """Dimension of z; must equal the contextualizer's."""
+    use_latent: bool = True
+    """False = the "w/o CLS" ablation: no prior, no cross-attention blocks."""
+
+    def __post_init__(self) -> None:
+        levels = len(self.unet.down_dims) - 1
+        if self.dims.horizon % (2**levels):
+            raise ValueError(f"horizon={self.dims.horizon} must be divisible by 2**{levels} (U-Net down-samplings)")
+        if self.latent_dim <= 0:
+            raise ValueError(f"latent_dim must be > 0, got {self.latent_dim}")
+
+    @property
+    def global_cond_dim(self) -> int:
+        """FiLM observation condition: L frames of (image feature + qpos)."""
+        return self.dims.history * (self.image_feature_dim + self.dims.state_dim)
+
+
+class ActionExpert(nn.Module):
+    """eps-prediction diffusion over the normalized action chunk, conditioned on obs and z."""
+
+    def __init__(self, cfg: ActionExpertConfig, normalizer: Normalizer) -> None:
+        super().__init__()
+        self.config = cfg
+        self.normalizer = normalizer
+        self.image_encoder = ImageFeatureEncoder(cfg.image_encoder, cfg.image_feature_dim)
+        ctx_dim = cfg.unet.down_dims[0] if cfg.use_latent else None
+        self.latent_to_tokens = nn.Linear(cfg.latent_dim, cfg.unet.latent_tokens * ctx_dim) if ctx_dim else None
+        self.unet = ConditionalUnet1D(cfg.unet, cfg.dims.action_dim, cfg.global_cond_dim, ctx_dim)
+        self.noise_scheduler = make_noise_scheduler(cfg.diffusion, "ddpm")
+
+    def global_condition(self, batch: dict) -> torch.Tensor:
+        """OBS_IMAGE (B, L, 3, h, w), OBS_STATE (B, L, d_s) -> (B, L * (F + d_s))."""
+        images = batch[OBS_IMAGE]
+        b, l = images.shape[:2]
+        feats = self.image_encoder(images.flatten(0, 1)).view(b, l, -1)  # (B, L, F)
+        state = self.normalizer.normalize(OBS_STATE, batch[OBS_STATE])  # (B, L, d_s)
+        return torch.cat([feats, state], dim=-1).flatten(1)  # (B, L * (F + d_s))
+
+    def latent_context(self, z: torch.Tensor | None) -> torch.Tensor | None:
+        """z (B, Z) -> cross-attention tokens (B, M, C0), or None for "w/o CLS"."""
+        if self.latent_to_tokens is None:
+            return None
+        return self.latent_to_tokens(z).view(z.shape[0], self.config.unet.latent_tokens, -1)
+
+    def compute_loss(self, batch: dict, z: torch.Tensor | None) -> torch.Tensor:
+        """Masked MSE between predicted and true noise. ACTION (B, H, d_a), ACTION_IS_PAD (B, H)."""
+        actions = self.normalizer.normalize(ACTION, batch[ACTION])  # (B, H, d_a)
+        noise = torch.randn_like(actions)
+        k = torch.randint(0, self.noise_scheduler.config.num_train_timesteps, (actions.shape[0],), device=actions.device)
+        noisy = self.noise_scheduler.add_noise(actions, noise, k)
+        pred = self.unet(noisy, k, self.global_condition(batch), self.latent_context(z))
+        target = noise if self.config.diffusion.prediction_type == "epsilon" else actions
+        return masked_mse(pred, target, batch[ACTION_IS_PAD])
+
+    @torch.no_grad()
+    def generate_actions(
+        self,
+        batch: dict,
+        z: torch.Tensor | None,
+        generator: torch.Generator | None = None,
+        noise: torch.Tensor | None = None,
+        sampler: str | None = None,
+        num_inference_steps: int | None = None,
+    ) -> torch.Tensor:
+        """Reverse diffusion from noise (B, H, d_a) to an unnormalized action chunk (B, H, d_a)."""
+        cfg = self.config.diffusion
+        kind = sampler or cfg.sampler
+        scheduler = make_noise_scheduler(cfg, kind)
+        default_steps = cfg.num_train_timesteps if kind == "ddpm" else cfg.num_inference_steps
+        scheduler.set_timesteps(num_inference_steps or default_steps)
+        cond, ctx = self.global_condition(batch), self.latent_context(z)
+        b = cond.shape[0]
+        shape = (b, self.config.dims.horizon, self.config.dims.action_dim)
+        x = noise if noise is not None else randn_tensor(shape, generator=generator, device=cond.device, dtype=cond.dtype)
+        for k in scheduler.timesteps:
+            eps = self.unet(x, torch.full((b,), int(k), device=x.device, dtype=torch.long), cond, ctx)
+            x = scheduler.step(eps, k, x, generator=generator).prev_sample
+        return self.normalizer.unnormalize(ACTION, x)
+
+
+class CLSDPAgent(nn.Module):
+    """Frozen stage-1 prior + trainable action-expert; `forward(batch) -> (loss, metrics)`."""
+
+    def __init__(self, expert: ActionExpert, prior: ContextualizerPrior | None) -> None:
+        super().__init__()
+        if (prior is None) == expert.config.use_latent:
+            raise ValueError("a prior is needed exactly when ActionExpertConfig.use_latent is True")
+        self.expert = expert
+        self.prior = prior
+        if prior is not None:
+            prior.requires_grad_(False)
+
+    def train(self, mode: bool = True) -> CLSDPAgent:
+        """The frozen prior stays in eval mode (no dropout) while the expert trains."""
+        super().train(mode)
+        if self.prior is not None:
+            self.prior.eval()
+        return self
+
+    def sample_latent(self, batch: dict, generator: torch.Generator | None = None) -> torch.Tensor | None:
+        """z ~ p(z | own current image, instruction), stop-gradient: (B, Z), or None."""
+        if self.prior is None:
+            return None
+        with torch.no_grad():
+            return self.prior.sample(batch[OBS_IMAGE][:, -1], batch[INSTRUCTION], generator)
+
+    def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
+        loss = self.expert.compute_loss(batch, self.sample_latent(batch))
+        return loss, {"diffusion": loss.item(), "loss": loss.item()}
+
+    @torch.no_grad()
+    def generate_actions(
+        self, batch: dict, generator: torch.Generator | None = None, noise: torch.Tensor | None = None, **sampler_kw
+    ) -> torch.Tensor:
+        """Local observation window -> unnormalized action chunk (B, H, d_a)."""
+        z = self.sample_latent(batch, generator)
+        return self.expert.generate_actions(batch, z, generator, noise, **sampler_kw)

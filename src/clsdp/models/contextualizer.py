@@ -1,0 +1,220 @@
+"""Stage 1: the per-agent contextualizer, a conditional VAE over all agents' near-future joints.
+
+For agent i (paper, Sec. "Collaborative Latent Space"):
+
+* prior p(z | o_t, l): own image tokens and instruction tokens, fused by Transformer layers in
+  which the text tokens cross-attend to the image tokens (weights readable via
+  `return_attention`), pooled to (mu_p, log sigma_p);
+* multi-agent kinematics encoder: a Transformer over every agent's future joints s[t+1 : t+H]
+  gives a residual (mu_E, log sigma_E); posterior q = N(mu_p + mu_E, sigma_E);
+* decoder: a Transformer from (own s_t, z) *only* to every agent's s[t+1 : t+H];
+* loss = beta * KL(q || p) + MSE reconstruction (normalized joint space, padding masked).
+
+Reads batch keys OBS_IMAGE, OBS_STATE, INSTRUCTION, PRIV_FUTURE_STATES, PRIV_FUTURE_IS_PAD.
+Stage 2 keeps only `ContextualizerPrior`, frozen.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+from diffusers.utils.torch_utils import randn_tensor
+from torch import nn
+
+from clsdp.constants import INSTRUCTION, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_IS_PAD, PRIV_FUTURE_STATES
+from clsdp.data.normalizer import Normalizer
+from clsdp.models.dims import TaskDims
+from clsdp.models.encoders import PriorEncoderConfig, build_prior_encoders
+
+
+@dataclass
+class ContextualizerConfig:
+    """Sizes of the prior, kinematics encoder and decoder, and the KL schedule."""
+
+    dims: TaskDims = field(default_factory=TaskDims)
+    prior_encoders: PriorEncoderConfig = field(default_factory=PriorEncoderConfig)
+    latent_dim: int = 256
+    """Dimension of z (paper: 256)."""
+    d_model: int = 768
+    """Width of all contextualizer Transformers (paper feature size: 768)."""
+    n_heads: int = 8
+    fusion_layers: int = 2
+    """Text-to-image cross-attention + text self-attention layers in the prior."""
+    encoder_layers: int = 4
+    """Layers of the multi-agent kinematics encoder."""
+    decoder_layers: int = 4
+    dropout: float = 0.1
+    kl_beta: float = 0.1
+    """Final weight of KL(q || p)."""
+    kl_warmup_fraction: float = 0.4
+    """beta rises linearly from 0 to `kl_beta` over this fraction of the training steps."""
+
+    def __post_init__(self) -> None:
+        if self.latent_dim <= 0:
+            raise ValueError(f"latent_dim must be > 0, got {self.latent_dim}")
+        if self.d_model % self.n_heads:
+            raise ValueError(f"d_model={self.d_model} must be divisible by n_heads={self.n_heads}")
+        if not 0.0 <= self.kl_warmup_fraction <= 1.0:
+            raise ValueError(f"kl_warmup_fraction must be in [0, 1], got {self.kl_warmup_fraction}")
+
+
+def gaussian_kl(mu_q: torch.Tensor, logsig_q: torch.Tensor, mu_p: torch.Tensor, logsig_p: torch.Tensor) -> torch.Tensor:
+    """KL(N(mu_q, sig_q^2) || N(mu_p, sig_p^2)) for diagonal Gaussians, summed over the last axis.
+
+    Closed form per dimension: log(sig_p / sig_q) + (sig_q^2 + (mu_q - mu_p)^2) / (2 sig_p^2) - 1/2.
+    Inputs (..., Z) -> (...).
+    """
+    var_ratio = torch.exp(2.0 * (logsig_q - logsig_p))
+    mean_term = (mu_q - mu_p) ** 2 * torch.exp(-2.0 * logsig_p)
+    return (logsig_p - logsig_q + 0.5 * (var_ratio + mean_term) - 0.5).sum(dim=-1)
+
+
+def kl_beta_at(step: int, total_steps: int, cfg: ContextualizerConfig) -> float:
+    """Linear warm-up of beta: 0 at step 0, `kl_beta` from `kl_warmup_fraction * total_steps` on."""
+    warmup = cfg.kl_warmup_fraction * total_steps
+    if warmup <= 0:
+        return cfg.kl_beta
+    return cfg.kl_beta * min(1.0, step / warmup)
+
+
+class FusionLayer(nn.Module):
+    """Text tokens cross-attend to image tokens, then self-attend (pre-norm), then an MLP."""
+
+    def __init__(self, d: int, heads: int, dropout: float) -> None:
+        super().__init__()
+        self.norm_q, self.norm_kv, self.norm_self, self.norm_ff = (nn.LayerNorm(d) for _ in range(4))
+        self.cross = nn.MultiheadAttention(d, heads, dropout=dropout, batch_first=True)
+        self.self_attn = nn.MultiheadAttention(d, heads, dropout=dropout, batch_first=True)
+        self.ff = nn.Sequential(nn.Linear(d, 4 * d), nn.GELU(), nn.Dropout(dropout), nn.Linear(4 * d, d))
+
+    def forward(
+        self, text: torch.Tensor, image: torch.Tensor, text_pad: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """text (B, T, d), image (B, P, d), text_pad (B, T) True = padding -> text (B, T, d), attn (B, T, P)."""
+        q, kv = self.norm_q(text), self.norm_kv(image)
+        attended, attn = self.cross(q, kv, kv, need_weights=True, average_attn_weights=True)
+        text = text + attended
+        h = self.norm_self(text)
+        text = text + self.self_attn(h, h, h, key_padding_mask=text_pad, need_weights=False)[0]
+        return text + self.ff(self.norm_ff(text)), attn
+
+
+class ContextualizerPrior(nn.Module):
+    """p(z | o_t, l): image (B, 3, h, w) in [0, 1] + instructions list[str] -> mu_p, log sigma_p (B, Z)."""
+
+    def __init__(self, cfg: ContextualizerConfig, load_pretrained: bool = True) -> None:
+        super().__init__()
+        self.image_encoder, self.text_encoder = build_prior_encoders(cfg.prior_encoders, load_pretrained)
+        d = cfg.d_model
+        self.image_proj = nn.Linear(self.image_encoder.out_dim, d)
+        self.text_proj = nn.Linear(self.text_encoder.out_dim, d)
+        self.layers = nn.ModuleList(FusionLayer(d, cfg.n_heads, cfg.dropout) for _ in range(cfg.fusion_layers))
+        self.head = nn.Sequential(nn.LayerNorm(d), nn.Linear(d, 2 * cfg.latent_dim))
+
+    def forward(
+        self, image: torch.Tensor, instructions: list[str], return_attention: bool = False
+    ) -> tuple[torch.Tensor, ...]:
+        """-> (mu_p, logsig_p), each (B, Z); plus a list of (B, T_text, P_image) maps if asked."""
+        img = self.image_proj(self.image_encoder(image))  # (B, P, d)
+        tokens, valid = self.text_encoder(instructions)  # (B, T, D_text), (B, T)
+        text = self.text_proj(tokens)  # (B, T, d)
+        maps = []
+        for layer in self.layers:
+            text, attn = layer(text, img, ~valid)
+            maps.append(attn)
+        w = valid.unsqueeze(-1).to(text.dtype)  # (B, T, 1)
+        pooled = (text * w).sum(1) / w.sum(1).clamp_min(1.0)  # (B, d)
+        mu, logsig = self.head(pooled).chunk(2, dim=-1)  # (B, Z) each
+        return (mu, logsig, maps) if return_attention else (mu, logsig)
+
+    def sample(
+        self, image: torch.Tensor, instructions: list[str], generator: torch.Generator | None = None
+    ) -> torch.Tensor:
+        """z ~ p(z | o_t, l): (B, Z)."""
+        mu, logsig = self(image, instructions)
+        eps = randn_tensor(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)  # CPU generator ok on GPU
+        return mu + torch.exp(logsig) * eps
+
+
+class KinematicsEncoder(nn.Module):
+    """All agents' futures (B, N, H, d_s) normalized + pad mask (B, H) -> mu_E, log sigma_E (B, Z)."""
+
+    def __init__(self, cfg: ContextualizerConfig) -> None:
+        super().__init__()
+        d, dims = cfg.d_model, cfg.dims
+        self.in_proj = nn.Linear(dims.state_dim, d)
+        self.agent_emb = nn.Parameter(torch.randn(dims.num_agents, 1, d) * 0.02)
+        self.time_emb = nn.Parameter(torch.randn(1, dims.horizon, d) * 0.02)
+        self.cls = nn.Parameter(torch.randn(1, 1, d) * 0.02)
+        layer = nn.TransformerEncoderLayer(d, cfg.n_heads, 4 * d, cfg.dropout, batch_first=True, norm_first=True)
+        self.encoder = nn.TransformerEncoder(layer, cfg.encoder_layers, enable_nested_tensor=False)
+        self.head = nn.Sequential(nn.LayerNorm(d), nn.Linear(d, 2 * cfg.latent_dim))
+
+    def forward(self, future: torch.Tensor, is_pad: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        b, n, h, _ = future.shape
+        x = self.in_proj(future) + self.agent_emb + self.time_emb  # (B, N, H, d)
+        x = torch.cat([self.cls.expand(b, -1, -1), x.flatten(1, 2)], dim=1)  # (B, 1 + N*H, d)
+        pad = torch.cat([is_pad.new_zeros(b, 1), is_pad.unsqueeze(1).expand(b, n, h).flatten(1)], dim=1)
+        out = self.encoder(x, src_key_padding_mask=pad)[:, 0]  # (B, d)
+        mu, logsig = self.head(out).chunk(2, dim=-1)
+        return mu, logsig
+
+
+class KinematicsDecoder(nn.Module):
+    """(own s_t (B, d_s) normalized, z (B, Z)) -> all agents' s[t+1 : t+H] (B, N, H, d_s) normalized."""
+
+    def __init__(self, cfg: ContextualizerConfig) -> None:
+        super().__init__()
+        d, dims = cfg.d_model, cfg.dims
+        self.state_proj = nn.Linear(dims.state_dim, d)
+        self.latent_proj = nn.Linear(cfg.latent_dim, d)
+        self.memory_type = nn.Parameter(torch.randn(1, 2, d) * 0.02)
+        self.queries = nn.Parameter(torch.randn(1, dims.num_agents * dims.horizon, d) * 0.02)
+        layer = nn.TransformerDecoderLayer(d, cfg.n_heads, 4 * d, cfg.dropout, batch_first=True, norm_first=True)
+        self.decoder = nn.TransformerDecoder(layer, cfg.decoder_layers)
+        self.out = nn.Sequential(nn.LayerNorm(d), nn.Linear(d, dims.state_dim))
+        self.num_agents, self.horizon = dims.num_agents, dims.horizon
+
+    def forward(self, own_state: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        b = z.shape[0]
+        memory = torch.stack([self.state_proj(own_state), self.latent_proj(z)], dim=1) + self.memory_type  # (B, 2, d)
+        out = self.decoder(self.queries.expand(b, -1, -1), memory)  # (B, N*H, d)
+        return self.out(out).view(b, self.num_agents, self.horizon, -1)  # (B, N, H, d_s)
+
+
+class Contextualizer(nn.Module):
+    """The stage-1 CVAE of one agent; `forward(batch, kl_beta) -> (loss, metrics)`."""
+
+    def __init__(self, cfg: ContextualizerConfig, normalizer: Normalizer, load_pretrained: bool = True) -> None:
+        super().__init__()
+        self.config = cfg
+        self.normalizer = normalizer
+        self.prior = ContextualizerPrior(cfg, load_pretrained)
+        self.kinematics_encoder = KinematicsEncoder(cfg)
+        self.decoder = KinematicsDecoder(cfg)
+
+    def _own_state(self, batch: dict) -> torch.Tensor:
+        """Own current qpos s_t, normalized: (B, d_s) from OBS_STATE (B, L, d_s)."""
+        return self.normalizer.normalize(OBS_STATE, batch[OBS_STATE][:, -1])
+
+    def decode(self, batch: dict, z: torch.Tensor) -> torch.Tensor:
+        """Reconstruct every agent's normalized future (B, N, H, d_s) from own s_t and z (B, Z) only."""
+        return self.decoder(self._own_state(batch), z)
+
+    def forward(self, batch: dict, kl_beta: float) -> tuple[torch.Tensor, dict[str, float]]:
+        """Batch: OBS_IMAGE (B, L, 3, h, w), OBS_STATE (B, L, d_s), INSTRUCTION list[str],
+        PRIV_FUTURE_STATES (B, N, H, d_s), PRIV_FUTURE_IS_PAD (B, H)."""
+        future = self.normalizer.normalize(PRIV_FUTURE_STATES, batch[PRIV_FUTURE_STATES])  # (B, N, H, d_s)
+        is_pad = batch[PRIV_FUTURE_IS_PAD].bool()  # (B, H)
+        mu_p, logsig_p = self.prior(batch[OBS_IMAGE][:, -1], batch[INSTRUCTION])  # (B, Z) each
+        mu_e, logsig_q = self.kinematics_encoder(future, is_pad)
+        mu_q = mu_p + mu_e
+        z = mu_q + torch.exp(logsig_q) * torch.randn_like(mu_q)  # reparameterized posterior sample
+        recon = self.decode(batch, z)  # (B, N, H, d_s)
+        valid = (~is_pad)[:, None, :, None].to(recon.dtype)  # (B, 1, H, 1)
+        sq = (recon - future) ** 2 * valid
+        recon_loss = sq.sum() / (valid.sum() * future.shape[1] * future.shape[-1]).clamp_min(1.0)
+        kld = gaussian_kl(mu_q, logsig_q, mu_p, logsig_p).mean()
+        loss = recon_loss + kl_beta * kld
+        return loss, {"recon": recon_loss.item(), "kld": kld.item(), "beta": kl_beta, "loss": loss.item()}

@@ -1,0 +1,51 @@
+"""Task-level dimensions and the diffusion_policy observation/action timeline, shared by all models.
+
+An agent sees an observation window of `history` (L) steps ending at t and predicts an action
+chunk of `horizon` (H) steps covering t-L+1 ... t-L+H; it executes indices
+L-1 ... L-1+n_action_steps-1 of that chunk (diffusion_policy's timeline).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from clsdp.constants import ACTION, ACTION_DIM, OBS_STATE, QPOS_DIM
+
+
+@dataclass
+class TaskDims:
+    """Sizes of one agent's inputs and outputs, validated at construction."""
+
+    num_agents: int = 2
+    """N: arms in the task (the contextualizer reconstructs all of their futures)."""
+    history: int = 3
+    """L: observation steps the action-expert is conditioned on."""
+    horizon: int = 8
+    """H: action-chunk length, and the length of the privileged future window s[t+1 : t+H]."""
+    n_action_steps: int = 6
+    """Actions executed from each chunk before re-planning."""
+    image_size: int = 64
+    """Square side (pixels) of the agent's head-camera image."""
+    action_dim: int = ACTION_DIM
+    """d_a: 7 absolute arm-joint targets + gripper."""
+    state_dim: int = QPOS_DIM
+    """d_s: measured qpos, 7 arm + 2 fingers."""
+
+    def __post_init__(self) -> None:
+        for name in ("num_agents", "history", "horizon", "n_action_steps", "image_size", "action_dim", "state_dim"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"TaskDims.{name} must be > 0, got {getattr(self, name)}")
+        if self.n_action_steps > self.horizon - self.history + 1:
+            raise ValueError(
+                f"n_action_steps={self.n_action_steps} must be <= horizon - history + 1 = "
+                f"{self.horizon - self.history + 1}"
+            )
+
+    @property
+    def executed_slice(self) -> slice:
+        """Indices of the chunk that are executed: L-1 ... L-1+n_action_steps-1."""
+        return slice(self.history - 1, self.history - 1 + self.n_action_steps)
+
+    def normalizer_dims(self) -> dict[str, int]:
+        """Keys and widths of the statistics a model's `Normalizer` holds."""
+        return {ACTION: self.action_dim, OBS_STATE: self.state_dim}

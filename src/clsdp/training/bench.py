@@ -1,0 +1,85 @@
+"""Stage-2 training throughput and per-chunk inference latency of a preset, on this machine's CPU.
+
+Builds the preset's contextualizer prior (untrained: timing does not depend on the weights) and
+action-expert on synthetic data, then measures (a) optimizer steps of the action-expert stage
+(prior sampling + diffusion loss + backward + Adam) as samples/s, and (b) one action chunk for a
+single agent (prior sample + reverse diffusion) with DDPM over all K steps and with DDIM.
+"""
+
+from __future__ import annotations
+
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from functools import partial
+from typing import Any
+
+import torch
+from torch.utils.data import DataLoader
+
+from clsdp.config import PRESETS
+from clsdp.models.action_expert import ActionExpert, CLSDPAgent
+from clsdp.models.contextualizer import ContextualizerPrior
+from clsdp.training.synthetic import SyntheticAgentDataset
+
+
+def _median_seconds(fn: Callable[[], object], repeats: int, warmup: int) -> float:
+    """Median wall time of `fn()` over `repeats` calls after `warmup` untimed ones (robust to a shared CPU)."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _train_step(agent: CLSDPAgent, batch: dict, opt: torch.optim.Optimizer) -> None:
+    loss, _ = agent(batch)
+    loss.backward()
+    opt.step()
+    opt.zero_grad(set_to_none=True)
+
+
+def run_bench(
+    preset: str = "cpu", batch_size: int | None = None, train_steps: int = 7, warmup_steps: int = 2,
+    ddim_steps: int = 10, repeats: int = 5, num_agents: int = 2, num_threads: int | None = None,
+) -> dict[str, Any]:
+    """Stage-2 training samples/s and per-chunk inference ms (DDPM-K, DDIM-`ddim_steps`) for `preset`.
+
+    Each figure is the median over `train_steps` / `repeats` timed calls; one chunk = one agent's
+    window (batch 1): prior sample + all reverse steps. `num_threads` sets torch's intra-op threads
+    (on a small shared CPU, 1 thread avoids OpenMP oversubscription).
+    """
+    if num_threads is not None:
+        torch.set_num_threads(num_threads)
+    cfg = PRESETS[preset]().with_dims(num_agents=num_agents)
+    batch_size = batch_size or cfg.stage2.batch_size
+    ds = SyntheticAgentDataset(batch_size, cfg.dims)
+    norm = ds.fit_normalizer()
+    agent = CLSDPAgent(ActionExpert(cfg.action_expert, norm), ContextualizerPrior(cfg.contextualizer))
+    batch = next(iter(DataLoader(ds, batch_size=batch_size)))
+    window = {k: v[:1] for k, v in batch.items()}  # one agent, one observation window
+    opt = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad], lr=1e-4)
+    step_s = _median_seconds(lambda: _train_step(agent.train(), batch, opt), train_steps, warmup_steps)
+    agent.eval()
+    k = cfg.action_expert.diffusion.num_train_timesteps
+
+    def chunk_ms(sampler: str, steps: int) -> float:
+        run = partial(agent.generate_actions, window, sampler=sampler, num_inference_steps=steps)
+        return 1000.0 * _median_seconds(run, repeats, 1)
+
+    return {
+        "preset": preset,
+        "prior_encoder_name": cfg.prior_encoder_name,
+        "device": "cpu",
+        "cpu": platform.processor() or platform.machine(),
+        "torch_threads": torch.get_num_threads(),
+        "batch_size": batch_size,
+        "train_samples_per_s": batch_size / step_s,
+        "train_step_s": step_s,
+        f"ddpm{k}_ms_per_chunk": chunk_ms("ddpm", k),
+        f"ddim{ddim_steps}_ms_per_chunk": chunk_ms("ddim", ddim_steps),
+    }

@@ -1,0 +1,181 @@
+"""Checkpoints: one directory per saved step, written to a temp dir and renamed into place.
+
+    <run_dir>/checkpoints/step_00001000/
+        model.safetensors      training weights + buffers (frozen pretrained encoders excluded:
+                               they are reloaded from the path in the config)
+        ema.safetensors        same keys, EMA weights (the ones used for evaluation)
+        config.json            the full ExperimentConfig + stage, step, prior-encoder name
+        training_state/state.pt        optimizer, lr scheduler, EMA shadow, step
+        training_state/rng_<rank>.pt   torch / numpy / python RNG of every process
+
+`load_*` rebuild models from a checkpoint and refuse one whose agent count or action dim does not
+match the task it is used for.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+from clsdp.config import ExperimentConfig, from_dict, save_config
+from clsdp.data.normalizer import Normalizer
+from clsdp.models.action_expert import ActionExpert, CLSDPAgent
+from clsdp.models.contextualizer import Contextualizer, ContextualizerPrior
+from clsdp.models.encoders import pretrained_prefixes
+from clsdp.models.policy import CLSDPPolicy
+
+CHECKPOINTS = "checkpoints"
+MODEL_FILE, EMA_FILE, CONFIG_FILE, STATE_DIR = "model.safetensors", "ema.safetensors", "config.json", "training_state"
+
+
+def checkpoint_path(run_dir: Path, step: int) -> Path:
+    return Path(run_dir) / CHECKPOINTS / f"step_{step:08d}"
+
+
+def latest_checkpoint(run_dir: Path) -> Path | None:
+    """The highest-step complete checkpoint (temp dirs start with a dot and are skipped)."""
+    root = Path(run_dir) / CHECKPOINTS
+    done = sorted(p for p in root.glob("step_*") if (p / CONFIG_FILE).exists()) if root.exists() else []
+    return done[-1] if done else None
+
+
+def model_state(model: nn.Module) -> dict[str, torch.Tensor]:
+    """state_dict without the frozen pretrained encoders, as contiguous CPU copies (safe to keep)."""
+    skip = tuple(pretrained_prefixes(model))
+    state = model.state_dict()
+    return {k: v.detach().to("cpu", copy=True).contiguous() for k, v in state.items() if not (skip and k.startswith(skip))}
+
+
+def load_weights(model: nn.Module, path: Path) -> None:
+    """Load a `model_state` file; only frozen pretrained keys may be missing."""
+    missing, unexpected = model.load_state_dict(load_file(str(path)), strict=False)
+    prefixes = tuple(pretrained_prefixes(model))
+    missing = [k for k in missing if not (prefixes and k.startswith(prefixes))]
+    if missing or unexpected:
+        raise ValueError(f"{path}: weights do not fit the model (missing {missing[:5]}, unexpected {unexpected[:5]})")
+
+
+@dataclass
+class TrainingState:
+    """Everything besides the weights that an exact resume needs."""
+
+    step: int
+    optimizer: dict
+    scheduler: dict
+    ema: dict[str, torch.Tensor] | None
+
+
+def _rng_state() -> dict[str, Any]:
+    np_state = np.random.get_state()
+    return {
+        "torch": torch.get_rng_state(),
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+        "numpy": (np_state[0], torch.from_numpy(np_state[1].astype(np.int64)), *np_state[2:]),
+        "python": random.getstate(),
+    }
+
+
+def _set_rng_state(state: dict[str, Any]) -> None:
+    torch.set_rng_state(state["torch"])
+    if state["cuda"]:
+        torch.cuda.set_rng_state_all(state["cuda"])
+    name, keys, *rest = state["numpy"]
+    np.random.set_state((name, keys.numpy().astype(np.uint32), *rest))
+    random.setstate(state["python"])
+
+
+def save_checkpoint(
+    accelerator: Any, run_dir: Path, model: nn.Module, ema_model_state: dict[str, torch.Tensor] | None,
+    state: TrainingState, config: ExperimentConfig, extra: dict[str, Any],
+) -> Path:
+    """Write step `state.step` atomically (all processes call this; rank 0 writes the shared files)."""
+    final = checkpoint_path(run_dir, state.step)
+    tmp = final.parent / f".tmp_{final.name}"
+    if accelerator.is_main_process:
+        shutil.rmtree(tmp, ignore_errors=True)
+        (tmp / STATE_DIR).mkdir(parents=True)
+    accelerator.wait_for_everyone()
+    torch.save(_rng_state(), tmp / STATE_DIR / f"rng_{accelerator.process_index}.pt")
+    if accelerator.is_main_process:
+        save_file(model_state(model), str(tmp / MODEL_FILE))
+        save_file(ema_model_state or model_state(model), str(tmp / EMA_FILE))
+        torch.save(vars(state), tmp / STATE_DIR / "state.pt")
+        meta = {"step": state.step, "normalizer_dims": _normalizer(model).dims(), **extra}
+        save_config(config, tmp / CONFIG_FILE, meta)
+        shutil.rmtree(final, ignore_errors=True)
+        tmp.rename(final)
+    accelerator.wait_for_everyone()
+    return final
+
+
+def load_training_state(ckpt: Path, process_index: int) -> TrainingState:
+    """Read the optimizer/scheduler/EMA/step state and restore this process's RNG."""
+    state = torch.load(ckpt / STATE_DIR / "state.pt", map_location="cpu", weights_only=True)
+    _set_rng_state(torch.load(ckpt / STATE_DIR / f"rng_{process_index}.pt", map_location="cpu", weights_only=True))
+    return TrainingState(**state)
+
+
+def read_checkpoint_config(ckpt: Path) -> tuple[ExperimentConfig, dict[str, Any]]:
+    """(ExperimentConfig, the raw JSON with stage, step, normalizer dims ...)."""
+    raw = json.loads((Path(ckpt) / CONFIG_FILE).read_text())
+    return from_dict(raw), raw
+
+
+def check_compatible(cfg: ExperimentConfig, ckpt: Path, num_agents: int | None, action_dim: int | None) -> None:
+    """Raise a clear ValueError when a checkpoint's agent count or action dim differ from the task's."""
+    if num_agents is not None and cfg.dims.num_agents != num_agents:
+        raise ValueError(f"checkpoint {ckpt} was trained for {cfg.dims.num_agents} agents, but the task has {num_agents}")
+    if action_dim is not None and cfg.dims.action_dim != action_dim:
+        raise ValueError(f"checkpoint {ckpt} has action dim {cfg.dims.action_dim}, but the task's action dim is {action_dim}")
+
+
+def _normalizer(model: nn.Module) -> Normalizer:
+    """The model's (first) normalizer: its keys and widths are recorded to rebuild the model."""
+    return next(m for m in model.modules() if isinstance(m, Normalizer))
+
+
+def _placeholder_normalizer(raw: dict[str, Any]) -> Normalizer:
+    return Normalizer.identity(raw["normalizer_dims"])
+
+
+def load_contextualizer(
+    ckpt: Path, num_agents: int | None = None, action_dim: int | None = None, use_ema: bool = True
+) -> Contextualizer:
+    """Rebuild a stage-1 contextualizer (EMA weights by default) from its checkpoint directory."""
+    cfg, raw = read_checkpoint_config(ckpt)
+    if raw.get("stage") != "contextualizer":
+        raise ValueError(f"{ckpt} is a {raw.get('stage')!r} checkpoint, not a contextualizer one")
+    check_compatible(cfg, ckpt, num_agents, action_dim)
+    model = Contextualizer(cfg.contextualizer, _placeholder_normalizer(raw))
+    load_weights(model, Path(ckpt) / (EMA_FILE if use_ema else MODEL_FILE))
+    return model.eval()
+
+
+def load_agent(
+    ckpt: Path, num_agents: int | None = None, action_dim: int | None = None, use_ema: bool = True
+) -> CLSDPAgent:
+    """Rebuild a stage-2 CLS-DP agent (prior + action-expert) from its checkpoint directory."""
+    cfg, raw = read_checkpoint_config(ckpt)
+    if raw.get("stage") != "action-expert":
+        raise ValueError(f"{ckpt} is a {raw.get('stage')!r} checkpoint, not an action-expert one")
+    check_compatible(cfg, ckpt, num_agents, action_dim)
+    norm = _placeholder_normalizer(raw)
+    prior = ContextualizerPrior(cfg.contextualizer) if cfg.action_expert.use_latent else None
+    agent = CLSDPAgent(ActionExpert(cfg.action_expert, norm), prior)
+    load_weights(agent, Path(ckpt) / (EMA_FILE if use_ema else MODEL_FILE))
+    return agent.eval()
+
+
+def load_policy(ckpt: Path, num_agents: int, action_dim: int, sampler: str | None = None,
+                num_inference_steps: int | None = None) -> CLSDPPolicy:
+    """A ready-to-run decentralized policy for one agent of a task with `num_agents` arms."""
+    return CLSDPPolicy(load_agent(ckpt, num_agents, action_dim), sampler, num_inference_steps)

@@ -1,0 +1,121 @@
+"""`clsdp train {contextualizer,action-expert}`: the two CLS-DP training stages, per agent.
+
+    # stage 1 then stage 2 for every agent of a dataset built by `clsdp data build`
+    clsdp train contextualizer --dataset data/LiftBarrier --out runs/lift --preset cpu
+    clsdp train action-expert  --dataset data/LiftBarrier --out runs/lift --preset cpu
+    # tiny synthetic data, one agent, resumable
+    clsdp train contextualizer --synthetic --agent 0 --steps 50 --out runs/smoke [--resume]
+    # several processes / GPUs (DDP)
+    accelerate launch --multi_gpu --num_processes 2 -m clsdp.cli train contextualizer ...
+
+Runs land in <out>/agent<i>/<stage>/ (checkpoints/, tb/, metrics.jsonl); stage 2 reads the
+latest stage-1 checkpoint of <contextualizer-run or out>/agent<i>/contextualizer/.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Literal
+
+import tyro
+from accelerate import Accelerator
+
+from clsdp.config import PRESETS, ExperimentConfig
+from clsdp.training.checkpoint import check_compatible, latest_checkpoint, read_checkpoint_config
+from clsdp.training.data import dataset_num_agents, make_dataset
+from clsdp.training.loop import make_accelerator, train
+from clsdp.training.stages import build_stage
+
+
+@dataclass
+class TrainArgs:
+    """Train one CLS-DP stage for one agent or all agents of a task."""
+
+    stage: Annotated[Literal["contextualizer", "action-expert"], tyro.conf.Positional]
+    """Which stage to train (stage 2 = action-expert needs stage 1 done)."""
+    out: Path = Path("runs/clsdp")
+    """Run root; each agent/stage gets <out>/agent<i>/<stage>/."""
+    dataset: Path | None = None
+    """Dataset folder written by `clsdp data build`."""
+    synthetic: bool = False
+    """Use tiny synthetic data instead of --dataset (smoke tests)."""
+    synthetic_samples: int = 256
+    synthetic_agents: int = 2
+    preset: Literal["cpu", "paper"] = "cpu"
+    agent: str = "all"
+    """Agent index, or `all`."""
+    pretrained_path: str | None = None
+    """Override the prior encoder's local path (e.g. a SigLIP folder for `paper`)."""
+    steps: int | None = None
+    epochs: int | None = None
+    batch_size: int | None = None
+    lr: float | None = None
+    warmup_steps: int | None = None
+    checkpoint_every: int | None = None
+    log_every: int | None = None
+    seed: int | None = None
+    num_workers: int | None = None
+    resume: bool = False
+    """Continue from the latest checkpoint of the run (same step, lr, beta, RNG, batch order)."""
+    contextualizer_run: Path | None = None
+    """Run root holding the stage-1 checkpoints (default: --out)."""
+
+
+_TRAIN_OVERRIDES = ("steps", "epochs", "batch_size", "lr", "warmup_steps", "checkpoint_every", "log_every", "seed", "num_workers")
+
+
+def experiment_config(args: TrainArgs, num_agents: int) -> ExperimentConfig:
+    """The preset with the command-line overrides applied to this stage's TrainConfig."""
+    cfg = PRESETS[args.preset]().with_dims(num_agents=num_agents)
+    if args.pretrained_path:
+        enc = dataclasses.replace(cfg.contextualizer.prior_encoders, pretrained_path=args.pretrained_path)
+        cfg = dataclasses.replace(cfg, contextualizer=dataclasses.replace(cfg.contextualizer, prior_encoders=enc))
+    field = "stage1" if args.stage == "contextualizer" else "stage2"
+    changes = {k: getattr(args, k) for k in _TRAIN_OVERRIDES if getattr(args, k) is not None}
+    return dataclasses.replace(cfg, **{field: dataclasses.replace(getattr(cfg, field), **changes)})
+
+
+def _agents(args: TrainArgs, num_agents: int) -> list[int]:
+    if args.agent == "all":
+        return list(range(num_agents))
+    i = int(args.agent)
+    if not 0 <= i < num_agents:
+        raise SystemExit(f"--agent {i} out of range: the task has {num_agents} agents")
+    return [i]
+
+
+def train_agent(args: TrainArgs, agent: int, num_agents: int, acc: Accelerator) -> dict:
+    """Train `args.stage` for one agent; returns the run summary (also written to summary.json)."""
+    cfg = experiment_config(args, num_agents)
+    dataset, normalizer = make_dataset(None if args.synthetic else args.dataset, agent, cfg.dims, args.synthetic_samples)
+    run_dir = args.out / f"agent{agent}" / args.stage
+    last = latest_checkpoint(run_dir)
+    if args.resume and last is not None:
+        check_compatible(read_checkpoint_config(last)[0], last, num_agents, cfg.dims.action_dim)
+    ctx_ckpt = None
+    if args.stage == "action-expert":
+        ctx_run = (args.contextualizer_run or args.out) / f"agent{agent}" / "contextualizer"
+        ctx_ckpt = latest_checkpoint(ctx_run)
+        if ctx_ckpt is None:
+            raise SystemExit(f"clsdp train action-expert: no contextualizer checkpoint under {ctx_run}; train stage 1 first")
+    stage = build_stage(args.stage, cfg, normalizer, ctx_ckpt)
+    summary = {"agent": agent, "stage": args.stage, **train(stage, dataset, run_dir, cfg, args.resume, acc)}
+    if acc.is_main_process:
+        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def run(argv: list[str]) -> None:
+    args = tyro.cli(TrainArgs, args=argv, prog="clsdp train")
+    if not args.synthetic and args.dataset is None:
+        raise SystemExit("clsdp train: give --dataset <folder from `clsdp data build`> or --synthetic")
+    if args.synthetic:
+        num_agents = args.synthetic_agents
+    else:
+        num_agents = dataset_num_agents(make_dataset(args.dataset, 0, PRESETS[args.preset]().dims)[0])
+    acc = make_accelerator()
+    for agent in _agents(args, num_agents):
+        acc.print(json.dumps(train_agent(args, agent, num_agents, acc)))

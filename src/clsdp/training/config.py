@@ -1,0 +1,47 @@
+"""Optimization settings of one training stage (both stages use the same loop and dataclass)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class EMAConfig:
+    """EMA of the trainable weights (diffusion_policy's warm-up form); buffers are copied, not averaged."""
+
+    enabled: bool = True
+    power: float = 0.75
+    """decay(step) = 1 - (1 + step) ** -power, clipped to [0, max_decay]."""
+    max_decay: float = 0.9999
+
+    def decay(self, step: int) -> float:
+        """EMA decay after `step` optimizer steps (0 when disabled: the EMA then equals the weights)."""
+        if not self.enabled:
+            return 0.0
+        return min(self.max_decay, max(0.0, 1.0 - (1.0 + step) ** -self.power))
+
+
+@dataclass
+class TrainConfig:
+    """Adam with linear warm-up + cosine decay, checkpointing and logging cadence."""
+
+    steps: int = 1000
+    """Optimizer steps; ignored when `epochs` is set."""
+    epochs: int | None = None
+    """If set, steps = epochs * batches per epoch (paper: 100 epochs)."""
+    batch_size: int = 32
+    """Global batch: split evenly over the processes of `accelerate launch`."""
+    lr: float = 1e-4
+    warmup_steps: int = 500
+    grad_clip_norm: float = 10.0
+    log_every: int = 10
+    checkpoint_every: int = 500
+    seed: int = 0
+    num_workers: int = 0
+    ema: EMAConfig = field(default_factory=EMAConfig)
+
+    def __post_init__(self) -> None:
+        if self.steps <= 0 or self.batch_size <= 0 or self.lr <= 0:
+            raise ValueError("steps, batch_size and lr must be > 0")
+        if self.epochs is not None and self.epochs <= 0:
+            raise ValueError(f"epochs must be > 0, got {self.epochs}")

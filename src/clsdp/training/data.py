@@ -1,0 +1,68 @@
+"""Where training gets its data: dataset construction and a deterministic, resumable batch order.
+
+`make_dataset` is the one place that knows how a dataset on disk is opened (the `clsdp data
+build` output) or that synthetic data was asked for. `EpochBatchSampler` shards a seeded
+per-epoch permutation over the processes and can start mid-epoch, so `--resume` reproduces the
+exact batch sequence of an uninterrupted run without loading the skipped samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import torch
+from torch.utils.data import Dataset, Sampler
+
+from clsdp.constants import PRIV_FUTURE_STATES, agent_uid
+from clsdp.data.normalizer import Normalizer
+from clsdp.models.dims import TaskDims
+from clsdp.training.synthetic import SyntheticAgentDataset
+
+def make_dataset(
+    path: Path | None, agent_index: int, dims: TaskDims, synthetic_samples: int = 0
+) -> tuple[Dataset, Normalizer]:
+    """Agent `agent_index`'s training windows and the normalizer `clsdp data build` fitted for it.
+
+    `path=None` builds `SyntheticAgentDataset(synthetic_samples)` with `dims` instead.
+    """
+    if path is None:
+        ds = SyntheticAgentDataset(synthetic_samples, dims, agent_index)
+        return ds, ds.fit_normalizer()
+    from clsdp.data.dataset import WindowedAgentDataset
+    from clsdp.data.store import normalizer_path
+
+    ds = WindowedAgentDataset(path, agent_index, dims.history, dims.horizon, dims.image_size)
+    return ds, Normalizer.load(normalizer_path(Path(path), agent_uid(agent_index)))
+
+
+def dataset_num_agents(dataset: Dataset) -> int:
+    """N read off the first sample's privileged futures (N, H, d_s)."""
+    return int(dataset[0][PRIV_FUTURE_STATES].shape[0])
+
+
+class EpochBatchSampler(Sampler[list[int]]):
+    """Batches of `batch_size` indices for process `rank` of `world` in epoch `epoch`, from `start_batch` on.
+
+    The permutation depends only on (seed, epoch); the tail that does not fill a global batch is
+    dropped so every process runs the same number of steps.
+    """
+
+    def __init__(self, n: int, batch_size: int, rank: int, world: int, seed: int, epoch: int, start_batch: int = 0):
+        self.n, self.batch_size, self.rank, self.world = n, batch_size, rank, world
+        self.seed, self.epoch, self.start_batch = seed, epoch, start_batch
+
+    @staticmethod
+    def batches_per_epoch(n: int, batch_size: int, world: int) -> int:
+        return n // (batch_size * world)
+
+    def __len__(self) -> int:
+        return self.batches_per_epoch(self.n, self.batch_size, self.world) - self.start_batch
+
+    def __iter__(self) -> Iterator[list[int]]:
+        g = torch.Generator().manual_seed(self.seed * 1_000_003 + self.epoch)
+        perm = torch.randperm(self.n, generator=g)
+        per_step = self.batch_size * self.world
+        for b in range(self.start_batch, self.batches_per_epoch(self.n, self.batch_size, self.world)):
+            chunk = perm[b * per_step : (b + 1) * per_step]
+            yield chunk[self.rank * self.batch_size : (self.rank + 1) * self.batch_size].tolist()

@@ -1,0 +1,185 @@
+"""The one training loop both CLS-DP stages share (step, log, checkpoint, resume).
+
+A `Stage` bundles a model whose `forward(batch, **loss_kwargs(step, total)) -> (loss, metrics)`
+is the stage's loss, with its `TrainConfig`. The loop runs plain on one CPU and under
+`accelerate launch` (DDP, gloo on CPU); it writes TensorBoard scalars and `metrics.jsonl` under
+the run directory, and checkpoints (see `checkpoint.py`) from which `resume=True` continues with
+the same step counter, lr, KL beta, RNG and batch order.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+from accelerate import Accelerator
+from accelerate.utils import send_to_device
+from torch import nn
+from torch.utils.data import DataLoader, Dataset
+from tqdm.auto import tqdm
+
+from clsdp.config import ExperimentConfig
+from clsdp.training.checkpoint import (
+    MODEL_FILE, TrainingState, latest_checkpoint, load_training_state, load_weights, model_state, save_checkpoint,
+)
+from clsdp.training.config import TrainConfig
+from clsdp.training.data import EpochBatchSampler
+from clsdp.training.ema import EMA, ema_weights
+
+METRICS_FILE = "metrics.jsonl"
+
+
+@dataclass
+class Stage:
+    """What differs between the two stages: the model (its forward is the loss) and extra loss inputs."""
+
+    name: str
+    model: nn.Module
+    train: TrainConfig
+    loss_kwargs: Callable[[int, int], dict[str, Any]] = field(default=lambda step, total: {})
+    """(step, total_steps) -> keyword arguments of the model's forward, e.g. the KL beta."""
+    extra_config: dict[str, Any] = field(default_factory=dict)
+    """Additional entries for the checkpoint's config.json (e.g. the stage-1 checkpoint used)."""
+
+
+def make_accelerator() -> Accelerator:
+    """An Accelerator that also forms a gloo process group on CPU-only machines.
+
+    accelerate only detects multi-process CPU runs when asked for the CPU, so without CUDA we pass
+    `cpu=True`; `accelerate launch --multi_gpu --num_processes N` then gives N gloo processes.
+    """
+    return Accelerator(cpu=not torch.cuda.is_available())
+
+
+def lr_factor(step: int, warmup_steps: int, total_steps: int) -> float:
+    """Linear warm-up from 0 to 1 over `warmup_steps`, then cosine decay to 0 at `total_steps`."""
+    if step < warmup_steps:
+        return (step + 1) / (warmup_steps + 1)
+    progress = min(1.0, (step - warmup_steps) / max(1, total_steps - warmup_steps))
+    return 0.5 * (1.0 + math.cos(math.pi * progress))
+
+
+def total_steps(cfg: TrainConfig, num_samples: int, world: int) -> int:
+    """`cfg.steps`, or `cfg.epochs` full passes over the data."""
+    per_epoch = EpochBatchSampler.batches_per_epoch(num_samples, cfg.batch_size // world, world)
+    if per_epoch == 0:
+        raise ValueError(f"dataset of {num_samples} samples is smaller than one global batch of {cfg.batch_size}")
+    return cfg.epochs * per_epoch if cfg.epochs is not None else cfg.steps
+
+
+def _batches(dataset: Dataset, cfg: TrainConfig, acc: Accelerator, start_step: int) -> Iterator[dict]:
+    """Endless batches on the process's device, continuing the sequence at `start_step`."""
+    per_proc = cfg.batch_size // acc.num_processes
+    per_epoch = EpochBatchSampler.batches_per_epoch(len(dataset), per_proc, acc.num_processes)
+    epoch, start = divmod(start_step, per_epoch)
+    while True:
+        sampler = EpochBatchSampler(len(dataset), per_proc, acc.process_index, acc.num_processes, cfg.seed, epoch, start)
+        # own generator: creating a DataLoader iterator must not draw from the global RNG (exact resume)
+        loader = DataLoader(dataset, batch_sampler=sampler, num_workers=cfg.num_workers, generator=torch.Generator())
+        for batch in loader:
+            yield send_to_device(batch, acc.device)
+        epoch, start = epoch + 1, 0
+
+
+class _Logger:
+    """TensorBoard + JSON-lines scalars, written by the main process only."""
+
+    def __init__(self, run_dir: Path, enabled: bool) -> None:
+        self.enabled = enabled
+        if enabled:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.tb = SummaryWriter(str(run_dir / "tb"))
+            self.jsonl = open(run_dir / METRICS_FILE, "a")
+
+    def log(self, step: int, scalars: dict[str, float]) -> None:
+        if not self.enabled:
+            return
+        for k, v in scalars.items():
+            self.tb.add_scalar(k, v, step)
+        self.jsonl.write(json.dumps({"step": step, **scalars}) + "\n")
+        self.jsonl.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self.tb.close()
+            self.jsonl.close()
+
+
+def _train_step(acc: Accelerator, ddp_model: nn.Module, batch: dict, loss_kwargs: dict[str, Any], opt: Any,
+                sched: Any, cfg: TrainConfig) -> tuple[torch.Tensor, dict[str, float]]:
+    """One optimizer step on `batch` (gradients all-reduced under DDP); returns (loss, metrics)."""
+    loss, metrics = ddp_model(batch, **loss_kwargs)
+    acc.backward(loss)
+    acc.clip_grad_norm_(ddp_model.parameters(), cfg.grad_clip_norm)
+    opt.step()
+    sched.step()
+    opt.zero_grad(set_to_none=True)
+    return loss, metrics
+
+
+def _restore(run_dir: Path, model: nn.Module, ema: EMA, opt: Any, sched: Any, acc: Accelerator) -> int:
+    """Load the latest checkpoint into the live objects; returns its step (0 if none)."""
+    ckpt = latest_checkpoint(run_dir)
+    if ckpt is None:
+        return 0
+    load_weights(model, ckpt / MODEL_FILE)
+    state = load_training_state(ckpt, acc.process_index)
+    opt.load_state_dict(state.optimizer)
+    sched.load_state_dict(state.scheduler)
+    if state.ema is not None:
+        ema.load_state_dict(state.ema)
+    acc.print(f"resumed from {ckpt} at step {state.step}")
+    return state.step
+
+
+def _save(acc: Accelerator, run_dir: Path, model: nn.Module, ema: EMA, opt: Any, sched: Any,
+          step: int, config: ExperimentConfig, stage: Stage) -> Path:
+    with ema_weights(model, ema):
+        ema_state = model_state(model)
+    state = TrainingState(step, opt.state_dict(), sched.state_dict(), ema.state_dict())
+    return save_checkpoint(acc, run_dir, model, ema_state, state, config, {"stage": stage.name, **stage.extra_config})
+
+
+def train(stage: Stage, dataset: Dataset, run_dir: Path, config: ExperimentConfig, resume: bool = False,
+          accelerator: Accelerator | None = None) -> dict[str, Any]:
+    """Run `stage` to its total step count; returns the last logged scalars plus run info."""
+    acc = accelerator or make_accelerator()
+    cfg, run_dir = stage.train, Path(run_dir)
+    if cfg.batch_size % acc.num_processes:
+        raise ValueError(f"batch_size {cfg.batch_size} is not divisible by {acc.num_processes} processes")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    total = total_steps(cfg, len(dataset), acc.num_processes)
+    model = stage.model.to(acc.device)
+    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=cfg.lr)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_factor(s, cfg.warmup_steps, total))
+    ema = EMA(model, cfg.ema)
+    torch.manual_seed(cfg.seed * 1000 + acc.process_index)  # per-process noise; restored on resume
+    step = _restore(run_dir, model, ema, opt, sched, acc) if resume else 0
+    ddp_model, opt = acc.prepare(model, opt)
+    logger = _Logger(run_dir, acc.is_main_process)
+    bar = tqdm(total=total, initial=step, desc=stage.name, disable=not acc.is_main_process, dynamic_ncols=True)
+    batches, scalars, t0 = _batches(dataset, cfg, acc, step), {}, time.perf_counter()
+    ddp_model.train()
+    while step < total:
+        lr = sched.get_last_lr()[0]
+        loss, metrics = _train_step(acc, ddp_model, next(batches), stage.loss_kwargs(step, total), opt, sched, cfg)
+        step += 1
+        ema.update(model, step)
+        bar.update(1)
+        if step % cfg.log_every == 0 or step == total:
+            scalars = {**metrics, "loss": acc.reduce(loss.detach(), "mean").item(), "lr": lr, "world_size": acc.num_processes}
+            logger.log(step, scalars)
+            bar.set_postfix(loss=f"{scalars['loss']:.4f}", lr=f"{lr:.2e}")
+        if step % cfg.checkpoint_every == 0 or step == total:
+            _save(acc, run_dir, model, ema, opt, sched, step, config, stage)
+    bar.close()
+    logger.close()
+    return {**scalars, "step": step, "total_steps": total, "seconds": time.perf_counter() - t0,
+            "prior_encoder_name": config.prior_encoder_name, "preset": config.preset}

@@ -1,0 +1,81 @@
+"""Contextualizer: shapes, the closed-form KL, the beta schedule and the decoder's inputs."""
+
+import torch
+from torch.distributions import Normal, kl_divergence
+from torch.utils.data import DataLoader
+
+from clsdp.config import ExperimentConfig
+from clsdp.constants import OBS_IMAGE, OBS_STATE, PRIV_FUTURE_IS_PAD, PRIV_FUTURE_STATES
+from clsdp.models.contextualizer import Contextualizer, gaussian_kl, kl_beta_at
+from clsdp.training.synthetic import SyntheticAgentDataset
+
+
+def _model_and_batch(cfg: ExperimentConfig, b: int = 4) -> tuple[Contextualizer, dict]:
+    ds = SyntheticAgentDataset(16, cfg.dims, agent_index=0)
+    model = Contextualizer(cfg.contextualizer, ds.fit_normalizer()).eval()
+    return model, next(iter(DataLoader(ds, batch_size=b)))
+
+
+def test_gaussian_kl_matches_torch_distributions() -> None:
+    g = torch.Generator().manual_seed(0)
+    mu_q, mu_p, ls_q, ls_p = (torch.randn(6, 5, generator=g) for _ in range(4))
+    ref = kl_divergence(Normal(mu_q, ls_q.exp()), Normal(mu_p, ls_p.exp())).sum(-1)
+    assert torch.allclose(gaussian_kl(mu_q, ls_q, mu_p, ls_p), ref, atol=1e-5)
+
+
+def test_kl_is_zero_when_residual_is_zero_and_sigmas_match() -> None:
+    mu_p, ls_p = torch.randn(3, 7), torch.randn(3, 7)
+    mu_e = torch.zeros_like(mu_p)
+    assert torch.allclose(gaussian_kl(mu_p + mu_e, ls_p, mu_p, ls_p), torch.zeros(3), atol=1e-6)
+
+
+def test_beta_warms_up_linearly_over_forty_percent(tiny_cfg: ExperimentConfig) -> None:
+    c = tiny_cfg.contextualizer
+    assert kl_beta_at(0, 100, c) == 0.0
+    assert abs(kl_beta_at(20, 100, c) - 0.05) < 1e-9
+    assert kl_beta_at(40, 100, c) == kl_beta_at(99, 100, c) == 0.1
+
+
+def test_module_shapes_and_attention_maps(tiny_cfg: ExperimentConfig) -> None:
+    model, batch = _model_and_batch(tiny_cfg)
+    mu, logsig, maps = model.prior(batch[OBS_IMAGE][:, -1], list(batch["instruction"]), return_attention=True)
+    assert mu.shape == logsig.shape == (4, 8)
+    assert len(maps) == 1 and maps[0].shape == (4, 8, 4)  # (B, text tokens, 2x2 cells of a 32 px image)
+    assert torch.allclose(maps[0].sum(-1), torch.ones(4, 8), atol=1e-5)
+    future = batch[PRIV_FUTURE_STATES]
+    mu_e, ls_e = model.kinematics_encoder(future, torch.zeros(4, 8, dtype=torch.bool))
+    assert mu_e.shape == ls_e.shape == (4, 8)
+    assert model.decode(batch, mu).shape == (4, 2, 8, 9)
+    loss, metrics = model(batch, kl_beta=0.1)
+    assert loss.ndim == 0 and {"recon", "kld", "beta", "loss"} <= metrics.keys()
+
+
+def test_decoder_reads_only_own_state_and_z(tiny_cfg: ExperimentConfig) -> None:
+    model, batch = _model_and_batch(tiny_cfg)
+    z = torch.randn(4, 8)
+    out = model.decode(batch, z)
+    others = dict(batch)
+    future = batch[PRIV_FUTURE_STATES].clone()
+    future[:, 1] += 5.0  # the other agent's states (current = first future step and later)
+    others[PRIV_FUTURE_STATES] = future
+    others[OBS_IMAGE] = torch.rand_like(batch[OBS_IMAGE])
+    assert torch.equal(model.decode(others, z), out)
+    own = dict(batch)
+    own[OBS_STATE] = batch[OBS_STATE] + 0.5
+    assert not torch.allclose(model.decode(own, z), out)
+    assert not torch.allclose(model.decode(batch, z + 1.0), out)
+
+
+def test_padded_future_steps_do_not_change_the_loss(tiny_cfg: ExperimentConfig) -> None:
+    model, batch = _model_and_batch(tiny_cfg)
+    batch[PRIV_FUTURE_IS_PAD][:, -3:] = True
+    torch.manual_seed(0)
+    loss = model(batch, kl_beta=0.1)[0]
+    changed = dict(batch)
+    changed[PRIV_FUTURE_STATES] = batch[PRIV_FUTURE_STATES].clone()
+    changed[PRIV_FUTURE_STATES][:, :, -3:] += 10.0
+    torch.manual_seed(0)
+    assert torch.allclose(model(changed, kl_beta=0.1)[0], loss, atol=1e-6)
+    changed[PRIV_FUTURE_STATES][:, :, 0] += 1.0  # a valid step does count
+    torch.manual_seed(0)
+    assert not torch.allclose(model(changed, kl_beta=0.1)[0], loss)

@@ -1,0 +1,67 @@
+"""Encoders: ResNet-18-GN layout and shapes, frozen text encoder, SigLIP path via a tiny saved model."""
+
+from pathlib import Path
+
+import pytest
+import torch
+from helpers.tiny import save_tiny_siglip
+from safetensors.torch import load_file
+
+from clsdp.models.encoders import (
+    ImageFeatureEncoder, PriorEncoderConfig, ResNet18GN, ResNetConfig, build_prior_encoders, pretrained_prefixes,
+)
+
+
+def test_resnet18gn_matches_resnet18_parameter_count_and_shapes() -> None:
+    net = ResNet18GN(ResNetConfig(width=64))
+    # torchvision resnet18 has 11,689,512 parameters, of which the 1000-way fc holds 513,000;
+    # GroupNorm has exactly BatchNorm's affine parameters.
+    assert sum(p.numel() for p in net.parameters()) == 11_689_512 - 513_000
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in net.modules())
+    assert net(torch.rand(2, 3, 64, 64)).shape == (2, 512, 2, 2)
+    small = ResNet18GN(ResNetConfig(width=16, stem_pool=False))
+    assert small(torch.rand(2, 3, 64, 64)).shape == (2, 128, 4, 4)
+
+
+def test_image_feature_encoder_shape() -> None:
+    enc = ImageFeatureEncoder(ResNetConfig(width=16), feature_dim=24)
+    assert enc(torch.rand(5, 3, 32, 32)).shape == (5, 24)
+
+
+def test_frozen_text_encoder_is_frozen_and_cached(tiny_text_dir: Path) -> None:
+    cfg = PriorEncoderConfig(kind="minilm+scratch-resnet", pretrained_path=str(tiny_text_dir), max_text_tokens=8)
+    image_enc, text_enc = build_prior_encoders(cfg)
+    text_enc.train()
+    assert not text_enc.training and not any(p.requires_grad for p in text_enc.parameters())
+    tokens, valid = text_enc(["lift the pot", "open the drawer now please", "lift the pot"])
+    assert tokens.shape == (3, 8, 32) and valid.shape == (3, 8)
+    assert torch.equal(tokens[0], tokens[2]) and valid[0].sum() < valid[1].sum()
+    assert image_enc(torch.rand(2, 3, 32, 32)).shape == (2, 4, 128)  # 2x2 cells of a 32 px image
+
+
+def test_siglip_prior_encoders_load_from_a_saved_tiny_model(tmp_path: Path) -> None:
+    folder = save_tiny_siglip(tmp_path / "siglip")
+    cfg = PriorEncoderConfig(kind="siglip", pretrained_path=str(folder), max_text_tokens=16)
+    image_enc, text_enc = build_prior_encoders(cfg)
+    images = torch.rand(2, 3, 48, 48)  # resized to SigLIP's 32 px inside
+    patches = image_enc(images)
+    assert patches.shape == (2, 16, 32)  # (32 / 8)^2 patches
+    tokens, valid = text_enc(["pick up the cube", "stack"])
+    assert tokens.shape == (2, 16, 32) and valid.dtype == torch.bool
+    again_image, again_text = build_prior_encoders(cfg)
+    assert torch.equal(again_image(images), patches)
+    assert torch.equal(again_text(["pick up the cube", "stack"])[0], tokens)
+    saved = load_file(str(folder / "model.safetensors"))
+    for enc, key in ((image_enc, "embeddings.patch_embedding.weight"), (text_enc, "embeddings.token_embedding.weight")):
+        loaded = next(v for k, v in enc.model.state_dict().items() if k.endswith(key))
+        tower = "vision_model." if enc is image_enc else "text_model."
+        assert torch.equal(loaded, saved[tower + key])  # the pretrained weights, not a random init
+    holder = torch.nn.ModuleDict({"image": image_enc, "text": text_enc})
+    assert sorted(pretrained_prefixes(holder)) == ["image.", "text."]
+    assert "siglip" in cfg.name
+
+
+def test_missing_pretrained_weights_give_a_clear_error(tmp_path: Path) -> None:
+    cfg = PriorEncoderConfig(kind="siglip", pretrained_path=str(tmp_path / "no-such-siglip"))
+    with pytest.raises(FileNotFoundError, match="not found locally"):
+        build_prior_encoders(cfg)

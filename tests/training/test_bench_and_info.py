@@ -1,0 +1,35 @@
+"""`run_bench` reports the agreed figures; `clsdp info` counts parameters per module for both presets."""
+
+import json
+
+import pytest
+
+from clsdp.config import PRESETS
+from clsdp.info import parameter_counts, run
+from clsdp.training.bench import run_bench
+
+
+def test_run_bench_reports_training_and_inference_figures() -> None:
+    out = run_bench("cpu", batch_size=4, train_steps=1, warmup_steps=0, ddim_steps=2, repeats=1)
+    assert out["prior_encoder_name"] == PRESETS["cpu"]().prior_encoder_name
+    assert out["train_samples_per_s"] > 0 and out["ddpm100_ms_per_chunk"] > out["ddim2_ms_per_chunk"] > 0
+
+
+@pytest.mark.parametrize("preset", ["cpu", "paper"])
+def test_parameter_counts(preset: str) -> None:
+    counts = parameter_counts(PRESETS[preset]())
+    total = counts["contextualizer (total)"]
+    parts = [v for k, v in counts.items() if k.startswith("contextualizer.")]
+    assert sum(p["trainable"] + p["frozen"] for p in parts) == total["trainable"] + total["frozen"]
+    assert counts["action_expert (total)"]["frozen"] == 0
+    if preset == "paper":  # SigLIP ViT-B/16: ~93M vision + ~110M text parameters, all frozen
+        assert 90e6 < counts["contextualizer.prior.image_encoder"]["frozen"] < 95e6
+        assert counts["contextualizer.prior.image_encoder"]["trainable"] == 0
+    else:  # the scratch ResNet of the cpu preset is trained
+        assert counts["contextualizer.prior.image_encoder"]["trainable"] > 0
+
+
+def test_info_cli_prints_json(capsys: pytest.CaptureFixture[str]) -> None:
+    run(["--preset", "cpu", "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert "offline-minilm-l6" in report["cpu"]["prior_encoder_name"]

@@ -1,0 +1,35 @@
+"""Both stages on a dataset built by `clsdp data build` from tiny fake demo files, then a policy."""
+
+import dataclasses
+from pathlib import Path
+
+import torch
+
+from clsdp.config import ExperimentConfig
+from clsdp.constants import ACTION_DIM, INSTRUCTION, LOCAL_OBS_KEYS
+from clsdp.data.build import BuildConfig, build_dataset
+from clsdp.data.testing import write_demo_file
+from clsdp.training.checkpoint import latest_checkpoint, load_policy
+from clsdp.training.data import dataset_num_agents, make_dataset
+from clsdp.training.loop import train
+from clsdp.training.stages import build_stage
+
+
+def test_train_both_stages_on_a_built_dataset(tmp_path: Path, tiny_cfg: ExperimentConfig) -> None:
+    h5 = write_demo_file(tmp_path / "demos", steps=(20, 24))
+    store = tmp_path / "dataset.zarr"
+    build_dataset(BuildConfig(demos=(h5,), out=store, image_size=48, val_ratio=0.0))
+    ds, norm = make_dataset(store, 1, tiny_cfg.dims)  # stored 48 px, resized to 32 px on read
+    assert dataset_num_agents(ds) == 2
+    cfg = dataclasses.replace(
+        tiny_cfg,
+        stage1=dataclasses.replace(tiny_cfg.stage1, steps=2, checkpoint_every=2),
+        stage2=dataclasses.replace(tiny_cfg.stage2, steps=2, checkpoint_every=2),
+    )
+    train(build_stage("contextualizer", cfg, norm, None), ds, tmp_path / "ctx", cfg)
+    summary = train(build_stage("action-expert", cfg, norm, latest_checkpoint(tmp_path / "ctx")), ds, tmp_path / "ex", cfg)
+    assert summary["step"] == 2 and torch.isfinite(torch.tensor(summary["loss"]))
+    policy = load_policy(latest_checkpoint(tmp_path / "ex"), num_agents=2, action_dim=ACTION_DIM)
+    item = ds[0]
+    window = {k: item[k][None] for k in LOCAL_OBS_KEYS if k != INSTRUCTION} | {INSTRUCTION: [item[INSTRUCTION]]}
+    assert policy.predict_action_chunk(window).shape == (1, cfg.dims.horizon, ACTION_DIM)
