@@ -1,0 +1,78 @@
+"""`clsdp quickstart`: the whole slice on one 2-agent task at a tiny preset (~15 min on 2 cores).
+
+demos (scripted expert) -> dataset -> stage 1 + stage 2 for every agent -> decentralized
+evaluation on held-out seeds with 2 workers -> report + one rollout video, all under `--out`.
+The tiny settings only show that every stage runs and connects: its success rates are NOT
+meaningful results. Re-running resumes the demos and the training runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import tyro
+
+from clsdp.data.build import BuildConfig, build_dataset
+from clsdp.envs.registry import task_spec
+from clsdp.evaluation.commands import EvalArgs, run_evaluation
+from clsdp.evaluation.report import make_report
+from clsdp.experts.demos import DemoConfig, generate_demos
+from clsdp.training import cli as train_cli
+
+
+@dataclasses.dataclass
+class QuickstartArgs:
+    """Run demos -> data -> training -> evaluation -> report at a tiny preset."""
+
+    out: Path = Path("outputs/quickstart")
+    task: str = "LiftBarrier"
+    demos: int = 10
+    camera_size: int = 128
+    """Square head-camera resolution for demos and evaluation."""
+    image_size: int = 64
+    """Policy image size (the cpu preset's)."""
+    stage1_steps: int = 300
+    stage2_steps: int = 600
+    eval_episodes: int = 4
+    workers: int = 2
+    ddim_steps: int = 10
+
+
+def quickstart(args: QuickstartArgs) -> dict[str, Path]:
+    """Run the slice; return the main output paths (report, video, results, runs)."""
+    spec = task_spec(args.task)
+    timings: dict[str, float] = {}
+    start = time.perf_counter()
+    demos = DemoConfig(task=spec.name, num=args.demos, out=args.out / "demos", workers=args.workers,
+                       camera_height=args.camera_size, camera_width=args.camera_size)
+    generate_demos(demos)
+    timings["demos"] = time.perf_counter() - start
+    dataset = args.out / f"{spec.name}.zarr"
+    build_dataset(BuildConfig(demos=[demos.task_dir], out=dataset, image_size=args.image_size, overwrite=True))
+    runs = args.out / "runs" / spec.name
+    for stage, steps in (("contextualizer", args.stage1_steps), ("action-expert", args.stage2_steps)):
+        resume = ["--resume"] if (runs / "agent0" / stage).exists() else []
+        train_cli.run([stage, "--dataset", str(dataset), "--out", str(runs), "--preset", "cpu",
+                       "--steps", str(steps), "--checkpoint-every", str(steps), *resume])
+        timings[stage] = time.perf_counter() - start - sum(timings.values())
+    results_path, _ = run_evaluation(EvalArgs(
+        task=spec.name, checkpoint=runs, method="clsdp", episodes=args.eval_episodes, workers=args.workers,
+        sampler="ddim", num_inference_steps=args.ddim_steps, camera_height=args.camera_size,
+        camera_width=args.camera_size, out=args.out / "results" / f"{spec.name}_clsdp.json", video_episodes=(0,),
+    ))
+    timings["evaluation"] = time.perf_counter() - start - sum(timings.values())
+    report = args.out / "report"
+    make_report([results_path.parent], report, command=f"clsdp report --results {results_path.parent} --out {report}")
+    print("minutes per stage: " + ", ".join(f"{k} {v / 60:.1f}" for k, v in timings.items()))
+    return {"report": report.with_suffix(".md"), "video_dir": results_path.parent / "videos",
+            "results": results_path, "runs": runs}
+
+
+def run(argv: list[str]) -> None:
+    outputs = quickstart(tyro.cli(QuickstartArgs, args=argv, prog="clsdp quickstart"))
+    print((outputs["report"]).read_text())
+    for name, path in outputs.items():
+        print(f"{name:<10} {path}")
+    print("(tiny preset: these success rates are not meaningful results)")

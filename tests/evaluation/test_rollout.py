@@ -1,0 +1,105 @@
+"""Decentralized evaluation: per-agent locality, and identical results for 1 and 2 workers."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from helpers.tiny import save_tiny_bert, tiny_config  # noqa: E402
+
+from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES  # noqa: E402
+from clsdp.data.build import BuildConfig, build_dataset  # noqa: E402
+from clsdp.envs.make import make_env  # noqa: E402
+from clsdp.evaluation.rollout import RolloutSettings, evaluate  # noqa: E402
+from clsdp.evaluation.team import DecentralizedTeam, to_policy_image  # noqa: E402
+from clsdp.evaluation.team_factory import TeamFactory  # noqa: E402
+from clsdp.experts.demos import DemoConfig, generate_demos  # noqa: E402
+from clsdp.models.dims import TaskDims  # noqa: E402
+from clsdp.models.policy import ChunkedPolicy  # noqa: E402
+from clsdp.seeds import eval_seeds  # noqa: E402
+from clsdp.training.checkpoint import latest_checkpoint  # noqa: E402
+from clsdp.training.data import make_dataset  # noqa: E402
+from clsdp.training.loop import train  # noqa: E402
+from clsdp.training.stages import build_stage  # noqa: E402
+
+CAMERA = (32, 32)
+
+
+class RecordingPolicy(ChunkedPolicy):
+    """Remembers every observation it is handed; predicts a chunk of its current qpos."""
+
+    def __init__(self, dims: TaskDims, keys: tuple[str, ...] = LOCAL_OBS_KEYS) -> None:
+        super().__init__(dims)
+        self.observation_keys = keys
+        self.seen: list[dict] = []
+
+    @property
+    def model(self) -> torch.nn.Module:
+        return torch.nn.Linear(1, 1)
+
+    def select_action(self, obs, generator=None):
+        self.seen.append(obs)
+        return super().select_action(obs, generator)
+
+    def predict_action_chunk(self, window, generator=None):
+        qpos = window[OBS_STATE][:, -1, :7]
+        chunk = torch.cat([qpos, torch.ones(qpos.shape[0], 1)], dim=1)
+        return chunk[:, None].repeat(1, self.dims.horizon, 1)
+
+
+def test_each_decentralized_policy_is_handed_only_its_own_local_keys():
+    env = make_env("TwoRobotsStackCube", obs_mode="rgb", camera_size=CAMERA)
+    obs, _ = env.reset(seed=eval_seeds(1)[0])
+    dims = TaskDims(image_size=16)
+    team = DecentralizedTeam([RecordingPolicy(dims), RecordingPolicy(dims)])
+    team.reset()
+    team.act(env, obs, [torch.Generator(), torch.Generator()])
+    for i, policy in enumerate(team.policies):
+        (seen,) = policy.seen
+        assert set(seen) == set(LOCAL_OBS_KEYS)
+        own = to_policy_image(obs["sensor_data"][f"head_camera_agent{i}"]["rgb"], 16)
+        assert torch.equal(seen[OBS_IMAGE], own)
+        assert torch.equal(seen[OBS_STATE], obs["agent"][f"panda-{i}"]["qpos"])
+        assert seen[INSTRUCTION] == env.unwrapped.instructions
+    env.close()
+
+
+def test_a_policy_asking_for_privileged_keys_is_refused():
+    with pytest.raises(ValueError, match="non-local observation keys"):
+        DecentralizedTeam([RecordingPolicy(TaskDims(), keys=(OBS_IMAGE, PRIV_FUTURE_STATES))])
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    """A CLS-DP run (both stages, both agents) trained for a few steps on 2 expert demos."""
+    root = tmp_path_factory.mktemp("eval")
+    demos = DemoConfig(task="LiftBarrier", num=2, out=root / "demos", camera_height=32, camera_width=32)
+    generate_demos(demos)
+    store = root / "data.zarr"
+    build_dataset(BuildConfig(demos=[demos.task_dir], out=store, image_size=32, val_ratio=0.0))
+    cfg = tiny_config(save_tiny_bert(root / "bert"), steps=2)
+    runs = root / "runs"
+    for agent in range(2):
+        dataset, normalizer = make_dataset(store, agent, cfg.dims)
+        ctx_dir = runs / f"agent{agent}" / "contextualizer"
+        train(build_stage("contextualizer", cfg, normalizer, None), dataset, ctx_dir, cfg)
+        train(build_stage("action-expert", cfg, normalizer, latest_checkpoint(ctx_dir)), dataset, runs / f"agent{agent}" / "action-expert", cfg)
+    return runs
+
+
+def test_tiny_checkpoint_gives_identical_episodes_with_one_or_two_workers(tiny_run: Path, tmp_path: Path):
+    settings = RolloutSettings(task="LiftBarrier", team_factory=TeamFactory(tiny_run, "clsdp", 2), camera_hw=CAMERA,
+                               max_steps=14, video_dir=tmp_path, video_seeds=(eval_seeds(1)[0],))
+    seeds = eval_seeds(2)
+    two = evaluate(settings, seeds, workers=2)
+    one = evaluate(dataclasses.replace(settings, video_dir=None), seeds, workers=1)
+    assert [r.seed for r in two] == seeds
+    assert two == one
+    assert all(r.length == 14 for r in one)
+    assert (tmp_path / f"LiftBarrier_seed{seeds[0]}.mp4").stat().st_size > 0
