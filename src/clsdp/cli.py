@@ -14,11 +14,13 @@ import importlib
 import sys
 
 COMMANDS: dict[str, tuple[str, str]] = {
+    "quickstart": ("clsdp.quickstart", "The whole slice at a tiny preset: demos, data, training, evaluation, report."),
     "tasks": ("clsdp.envs.commands", "List the registered RoboFactory tasks."),
     "rollout": ("clsdp.envs.rollout", "Run a short rollout; write a video and every agent's camera."),
     "render-compare": ("clsdp.envs.render_compare", "Picture of one scene with stock vs fast Panda meshes."),
     "data": ("clsdp.data.commands", "Build the zarr training dataset from ManiSkill demo files (h5 + json)."),
     "demos": ("clsdp.experts.commands", "Generate expert demos (ManiSkill h5 + json); `demos report` rates the experts."),
+    "eval": ("clsdp.evaluation.commands", "Evaluate a trained team on the fixed evaluation seeds (JSON + videos)."),
     "bench": ("clsdp.bench", "Benchmarks: env stepping (fast vs stock render), training, inference."),
     "train": ("clsdp.training.cli", "Train CLS-DP stage 1 (contextualizer) or 2 (action-expert) per agent."),
     "info": ("clsdp.info", "Parameter counts per module of the CLS-DP models for each preset."),

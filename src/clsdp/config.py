@@ -5,6 +5,19 @@
 contextualizer), 100 epochs. `cpu` shrinks everything to run on a 2-core CPU; its prior encoders
 are NOT SigLIP (frozen offline MiniLM-L6 text + a ResNet-18-GN trained from scratch), which
 `ExperimentConfig.prior_encoder_name` states in every checkpoint and results file.
+
+Methods (`ExperimentConfig.method`, recorded in every checkpoint's config.json; `apply_method`
+derives each from a preset, so all share its encoders, U-Net, diffusion and optimizer settings):
+
+* `clsdp`    decentralized: per-agent contextualizer prior + latent-conditioned action-expert.
+* `wo_cls`   decentralized "Ours w/o CLS": the same action-expert with `use_latent=False` (no prior,
+             no cross-attention); needs no stage-1 run.
+* `dp`       centralized Diffusion Policy: one `CentralizedDP` over all N cameras + qpos, joint
+             action (H, N * 8); the preset's action-expert sizes, no latent.
+* `large_dp` DP scaled up by `LARGE_DP_SCALE` = 2 on the U-Net channels and the image feature:
+             cpu   U-Net down_dims (64, 128) -> (128, 256), image feature 64 -> 128;
+             paper U-Net down_dims (256, 512, 1024) -> (512, 1024, 2048) (diffusion_policy's own
+             image U-Net width), image feature 768 -> 1536. `clsdp info` prints the counts.
 """
 
 from __future__ import annotations
@@ -34,8 +47,14 @@ class ExperimentConfig:
     action_expert: ActionExpertConfig
     stage1: TrainConfig = field(default_factory=lambda: TrainConfig(batch_size=512))
     stage2: TrainConfig = field(default_factory=TrainConfig)
+    method: str = "clsdp"
+    """One of `METHODS`; checkpoints written before this field existed read as `clsdp`."""
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}; choose one of {METHODS}")
+        if self.method != "clsdp" and self.action_expert.use_latent:
+            raise ValueError(f"method {self.method!r} has no latent: build it with apply_method (use_latent=False)")
         if self.contextualizer.dims != self.action_expert.dims:
             raise ValueError("contextualizer.dims and action_expert.dims must be equal")
         if self.action_expert.use_latent and self.contextualizer.latent_dim != self.action_expert.latent_dim:
@@ -47,7 +66,8 @@ class ExperimentConfig:
 
     @property
     def prior_encoder_name(self) -> str:
-        return self.contextualizer.prior_encoders.name
+        """The contextualizer prior's encoders, or `none` for the methods that have no prior."""
+        return self.contextualizer.prior_encoders.name if self.method == "clsdp" else "none"
 
     def with_dims(self, **changes: int) -> ExperimentConfig:
         """Copy with TaskDims fields replaced in both model configs (e.g. num_agents from the data)."""
@@ -57,6 +77,35 @@ class ExperimentConfig:
             contextualizer=dataclasses.replace(self.contextualizer, dims=dims),
             action_expert=dataclasses.replace(self.action_expert, dims=dims),
         )
+
+
+METHODS = ("clsdp", "wo_cls", "dp", "large_dp")
+"""Method names used by the CLI, checkpoints, evaluation and benchmarks."""
+DECENTRALIZED_METHODS = ("clsdp", "wo_cls")
+"""One policy per agent on its local view (runs under <run>/agent<i>/)."""
+CENTRALIZED_METHODS = ("dp", "large_dp")
+"""One policy over the joint observation and action (runs under <run>/joint/)."""
+LARGE_DP_SCALE = 2
+"""LargeDP multiplies DP's U-Net channels and image feature width by this."""
+
+
+def is_centralized(method: str) -> bool:
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
+    return method in CENTRALIZED_METHODS
+
+
+def apply_method(cfg: ExperimentConfig, method: str) -> ExperimentConfig:
+    """The preset `cfg` turned into `method` (see the module docstring); `clsdp` leaves it unchanged."""
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
+    expert = cfg.action_expert
+    if method != "clsdp":
+        expert = dataclasses.replace(expert, use_latent=False)
+    if method == "large_dp":
+        unet = dataclasses.replace(expert.unet, down_dims=tuple(LARGE_DP_SCALE * c for c in expert.unet.down_dims))
+        expert = dataclasses.replace(expert, unet=unet, image_feature_dim=LARGE_DP_SCALE * expert.image_feature_dim)
+    return dataclasses.replace(cfg, action_expert=expert, method=method)
 
 
 def cpu_preset() -> ExperimentConfig:

@@ -1,4 +1,5 @@
-"""`clsdp info`: parameter counts per module of the CLS-DP models, for each preset.
+"""`clsdp info`: parameter counts per module of the CLS-DP models and of the centralized DP /
+LargeDP baselines (for N = 2, 3, 4 agents), for each preset.
 
 Models are built on the meta device with random-init encoders (no weights are read; SigLIP uses
 transformers' default config, which is the ViT-B/16-224 layout of google/siglip-base-patch16-224),
@@ -18,10 +19,14 @@ import torch
 import tyro
 from torch import nn
 
-from clsdp.config import PRESETS, ExperimentConfig
+from clsdp.config import CENTRALIZED_METHODS, PRESETS, ExperimentConfig, apply_method
 from clsdp.data.normalizer import Normalizer
 from clsdp.models.action_expert import ActionExpert
+from clsdp.models.centralized import CentralizedDP, joint_normalizer_dims
 from clsdp.models.contextualizer import Contextualizer
+
+BASELINE_AGENTS = (2, 3, 4)
+"""Agent counts for which the centralized baselines' sizes are printed (they grow with N)."""
 
 
 def _count(modules: list[nn.Module]) -> dict[str, int]:
@@ -50,7 +55,27 @@ def parameter_counts(cfg: ExperimentConfig) -> dict[str, dict[str, int]]:
         "action_expert (total)": _count([expert]),
     }
     counts["deployed policy: prior + action_expert"] = _count([p, expert])
+    counts["training only: kinematics_encoder + decoder"] = _count([ctx.kinematics_encoder, ctx.decoder])
     return counts
+
+
+def centralized_parameter_counts(cfg: ExperimentConfig, method: str, num_agents: int) -> dict[str, dict[str, int]]:
+    """Module name -> counts of the DP / LargeDP model of preset `cfg` for `num_agents` agents."""
+    cfg = apply_method(cfg.with_dims(num_agents=num_agents), method)
+    with torch.device("meta"):
+        dp = CentralizedDP(cfg.action_expert, Normalizer.identity(joint_normalizer_dims(cfg.action_expert)))
+    e = cfg.action_expert
+    return {
+        "sizes": {"unet_down_dims": list(e.unet.down_dims), "image_feature_dim": e.image_feature_dim},
+        "image_encoders (one per camera)": _count([dp.image_encoders]),
+        "unet": _count([dp.unet]),
+        "total": _count([dp]),
+    }
+
+
+def baseline_report(cfg: ExperimentConfig) -> dict[str, dict[str, dict]]:
+    """{method: {"N=<n>": counts}} for the centralized baselines at `BASELINE_AGENTS`."""
+    return {m: {f"N={n}": centralized_parameter_counts(cfg, m, n) for n in BASELINE_AGENTS} for m in CENTRALIZED_METHODS}
 
 
 @dataclass
@@ -70,7 +95,8 @@ def run(argv: list[str]) -> None:
     report = {}
     for name in names:
         cfg = PRESETS[name]().with_dims(num_agents=args.num_agents)
-        report[name] = {"prior_encoder_name": cfg.prior_encoder_name, "counts": parameter_counts(cfg)}
+        report[name] = {"prior_encoder_name": cfg.prior_encoder_name, "counts": parameter_counts(cfg),
+                        "baselines": baseline_report(cfg)}
     if args.json:
         print(json.dumps(report, indent=2))
         return
@@ -79,4 +105,9 @@ def run(argv: list[str]) -> None:
         print(f"  {'module':<42} {'trainable':>13} {'frozen':>13}")
         for module, c in entry["counts"].items():
             print(f"  {module:<42} {c['trainable']:>13,} {c['frozen']:>13,}")
+        print("  centralized baselines (all cameras -> joint action; no prior), total trainable:")
+        for method, per_n in entry["baselines"].items():
+            sizes = next(iter(per_n.values()))["sizes"]
+            cells = "  ".join(f"{n}: {c['total']['trainable']:>12,}" for n, c in per_n.items())
+            print(f"  {method:<9} U-Net {tuple(sizes['unet_down_dims'])}, feature {sizes['image_feature_dim']}:  {cells}")
         print()

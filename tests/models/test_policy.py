@@ -18,6 +18,10 @@ class _CountingPolicy(ChunkedPolicy):
         super().__init__(dims)
         self.calls, self.windows = 0, []
 
+    @property
+    def model(self) -> torch.nn.Module:
+        return torch.nn.Identity()
+
     def predict_action_chunk(self, window: dict, generator: torch.Generator | None = None) -> torch.Tensor:
         self.windows.append(window)
         base = 100.0 * self.calls + torch.arange(self.dims.horizon, dtype=torch.float32)

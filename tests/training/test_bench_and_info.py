@@ -33,3 +33,8 @@ def test_info_cli_prints_json(capsys: pytest.CaptureFixture[str]) -> None:
     run(["--preset", "cpu", "--json"])
     report = json.loads(capsys.readouterr().out)
     assert "offline-minilm-l6" in report["cpu"]["prior_encoder_name"]
+    baselines = report["cpu"]["baselines"]
+    dp = [baselines["dp"][f"N={n}"]["total"]["trainable"] for n in (2, 3, 4)]
+    large = [baselines["large_dp"][f"N={n}"]["total"]["trainable"] for n in (2, 3, 4)]
+    assert dp[0] < dp[1] < dp[2] and all(lg > d for lg, d in zip(large, dp))
+    assert baselines["large_dp"]["N=2"]["sizes"] == {"unet_down_dims": [128, 256], "image_feature_dim": 128}

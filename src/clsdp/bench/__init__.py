@@ -6,6 +6,9 @@ import importlib
 
 BENCHMARKS: dict[str, tuple[str, str]] = {
     "env": ("clsdp.bench.env_step", "Median ms per env step, fast vs stock Panda meshes, side by side."),
+    "train": ("clsdp.bench.train", "Stage-2 training samples/s and one agent's ms per chunk (DDPM-K, DDIM)."),
+    "latency": ("clsdp.bench.latency", "Per-agent ms per action chunk, CLS-DP vs centralized DP, N = 2..8."),
+    "demos": ("clsdp.bench.demos", "Expert demos per minute (rendered and recorded) with 1 and 2 workers."),
 }
 """Benchmark name -> (module with `run(argv)`, summary)."""
 

@@ -67,6 +67,39 @@ def masked_mse(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor) -
     return (F.mse_loss(pred, target, reduction="none") * valid).sum() / (valid.sum() * pred.shape[-1]).clamp_min(1.0)
 
 
+def diffusion_loss(
+    unet: nn.Module, scheduler: DDPMScheduler, cfg: DiffusionConfig, actions: torch.Tensor, cond: torch.Tensor,
+    context: torch.Tensor | None, is_pad: torch.Tensor,
+) -> torch.Tensor:
+    """Noise a normalized chunk (B, T, D) at random steps k and regress eps (or x0): masked MSE scalar.
+
+    Shared by the decentralized action-expert and the centralized DP baselines.
+    """
+    noise = torch.randn_like(actions)
+    k = torch.randint(0, scheduler.config.num_train_timesteps, (actions.shape[0],), device=actions.device)
+    pred = unet(scheduler.add_noise(actions, noise, k), k, cond, context)
+    target = noise if cfg.prediction_type == "epsilon" else actions
+    return masked_mse(pred, target, is_pad)
+
+
+def reverse_diffusion(
+    unet: nn.Module, cfg: DiffusionConfig, cond: torch.Tensor, context: torch.Tensor | None, shape: tuple[int, ...],
+    generator: torch.Generator | None = None, noise: torch.Tensor | None = None, sampler: str | None = None,
+    num_inference_steps: int | None = None,
+) -> torch.Tensor:
+    """DDPM (all K steps) or DDIM reverse process from noise `shape` (B, T, D) -> normalized chunk (B, T, D)."""
+    kind = sampler or cfg.sampler
+    scheduler = make_noise_scheduler(cfg, kind)
+    default_steps = cfg.num_train_timesteps if kind == "ddpm" else cfg.num_inference_steps
+    scheduler.set_timesteps(num_inference_steps or default_steps)
+    b = shape[0]
+    x = noise if noise is not None else randn_tensor(shape, generator=generator, device=cond.device, dtype=cond.dtype)
+    for k in scheduler.timesteps:
+        eps = unet(x, torch.full((b,), int(k), device=x.device, dtype=torch.long), cond, context)
+        x = scheduler.step(eps, k, x, generator=generator).prev_sample
+    return x
+
+
 @dataclass
 class ActionExpertConfig:
     """The stage-2 policy network of one agent."""
@@ -125,12 +158,9 @@ class ActionExpert(nn.Module):
     def compute_loss(self, batch: dict, z: torch.Tensor | None) -> torch.Tensor:
         """Masked MSE between predicted and true noise. ACTION (B, H, d_a), ACTION_IS_PAD (B, H)."""
         actions = self.normalizer.normalize(ACTION, batch[ACTION])  # (B, H, d_a)
-        noise = torch.randn_like(actions)
-        k = torch.randint(0, self.noise_scheduler.config.num_train_timesteps, (actions.shape[0],), device=actions.device)
-        noisy = self.noise_scheduler.add_noise(actions, noise, k)
-        pred = self.unet(noisy, k, self.global_condition(batch), self.latent_context(z))
-        target = noise if self.config.diffusion.prediction_type == "epsilon" else actions
-        return masked_mse(pred, target, batch[ACTION_IS_PAD])
+        cond = self.global_condition(batch)
+        return diffusion_loss(self.unet, self.noise_scheduler, self.config.diffusion, actions, cond,
+                              self.latent_context(z), batch[ACTION_IS_PAD])
 
     @torch.no_grad()
     def generate_actions(
@@ -143,18 +173,10 @@ class ActionExpert(nn.Module):
         num_inference_steps: int | None = None,
     ) -> torch.Tensor:
         """Reverse diffusion from noise (B, H, d_a) to an unnormalized action chunk (B, H, d_a)."""
-        cfg = self.config.diffusion
-        kind = sampler or cfg.sampler
-        scheduler = make_noise_scheduler(cfg, kind)
-        default_steps = cfg.num_train_timesteps if kind == "ddpm" else cfg.num_inference_steps
-        scheduler.set_timesteps(num_inference_steps or default_steps)
         cond, ctx = self.global_condition(batch), self.latent_context(z)
-        b = cond.shape[0]
-        shape = (b, self.config.dims.horizon, self.config.dims.action_dim)
-        x = noise if noise is not None else randn_tensor(shape, generator=generator, device=cond.device, dtype=cond.dtype)
-        for k in scheduler.timesteps:
-            eps = self.unet(x, torch.full((b,), int(k), device=x.device, dtype=torch.long), cond, ctx)
-            x = scheduler.step(eps, k, x, generator=generator).prev_sample
+        shape = (cond.shape[0], self.config.dims.horizon, self.config.dims.action_dim)
+        x = reverse_diffusion(self.unet, self.config.diffusion, cond, ctx, shape, generator, noise, sampler,
+                              num_inference_steps)
         return self.normalizer.unnormalize(ACTION, x)
 
 

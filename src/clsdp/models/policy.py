@@ -1,9 +1,12 @@
-"""The env-facing policy interface shared by CLS-DP and the later baselines.
+"""The env-facing policy interface shared by CLS-DP and the baselines.
 
 `ChunkedPolicy` owns the observation-history and action-chunk queues (lerobot's
 `select_action` pattern on diffusion_policy's timeline); a method only implements
-`predict_action_chunk(window)`. `CLSDPPolicy` is the decentralized CLS-DP agent: it reads only
-`LOCAL_OBS_KEYS` (own camera, own joints, the shared instruction).
+`predict_action_chunk(window)` and the `model` property (the modules it runs at deployment,
+for parameter counting). `CLSDPPolicy` is the decentralized CLS-DP / "w/o CLS" agent: it reads
+only `LOCAL_OBS_KEYS` (own camera, own joints, the shared instruction). `CentralizedDPPolicy`
+is the DP / LargeDP baseline: one policy over every agent's camera and qpos, returning the joint
+action (B, N * d_a).
 """
 
 from __future__ import annotations
@@ -14,7 +17,10 @@ from collections import deque
 import torch
 
 from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS
+from torch import nn
+
 from clsdp.models.action_expert import CLSDPAgent
+from clsdp.models.centralized import JOINT_OBS_KEYS, CentralizedDP, joint_window_to_batch
 from clsdp.models.dims import TaskDims
 
 
@@ -59,6 +65,11 @@ class ChunkedPolicy(ABC):
     def predict_action_chunk(self, window: dict, generator: torch.Generator | None = None) -> torch.Tensor:
         """Observation window (tensors (B, L, ...), instruction list[str]) -> action chunk (B, H, d_a)."""
 
+    @property
+    @abstractmethod
+    def model(self) -> nn.Module:
+        """Every module this policy runs at deployment (frozen ones included), for parameter counts."""
+
 
 class CLSDPPolicy(ChunkedPolicy):
     """Decentralized CLS-DP agent i: z from its frozen prior, then K reverse diffusion steps."""
@@ -68,7 +79,35 @@ class CLSDPPolicy(ChunkedPolicy):
         self.agent = agent.eval()
         self.sampler_kw = {"sampler": sampler, "num_inference_steps": num_inference_steps}
 
+    @property
+    def model(self) -> CLSDPAgent:
+        """Prior (None for "w/o CLS") + action-expert; the stage-1 kinematics encoder/decoder are not deployed."""
+        return self.agent
+
     @torch.no_grad()
     def predict_action_chunk(self, window: dict, generator: torch.Generator | None = None) -> torch.Tensor:
         local = {k: window[k] for k in self.observation_keys}
         return self.agent.generate_actions(local, generator=generator, **self.sampler_kw)
+
+
+class CentralizedDPPolicy(ChunkedPolicy):
+    """DP / LargeDP: per step OBS_IMAGE (B, N, 3, s, s), OBS_STATE (B, N, d_s) -> joint action (B, N * d_a).
+
+    `dims` are the per-agent `TaskDims` (num_agents = N, action_dim = d_a), as for CLS-DP.
+    """
+
+    observation_keys = JOINT_OBS_KEYS
+
+    def __init__(self, dp: CentralizedDP, sampler: str | None = None, num_inference_steps: int | None = None) -> None:
+        super().__init__(dp.config.dims)
+        self.dp = dp.eval()
+        self.sampler_kw = {"sampler": sampler, "num_inference_steps": num_inference_steps}
+
+    @property
+    def model(self) -> CentralizedDP:
+        return self.dp
+
+    @torch.no_grad()
+    def predict_action_chunk(self, window: dict, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Window OBS_IMAGE (B, L, N, 3, s, s), OBS_STATE (B, L, N, d_s) -> chunk (B, H, N * d_a)."""
+        return self.dp.generate_actions(joint_window_to_batch(window), generator=generator, **self.sampler_kw)

@@ -9,7 +9,12 @@
         training_state/rng_<rank>.pt   torch / numpy / python RNG of every process
 
 `load_*` rebuild models from a checkpoint and refuse one whose agent count or action dim does not
-match the task it is used for.
+match the task it is used for. `load_team_policies` is the one loader the evaluation uses, for
+every method (`clsdp.config.METHODS`); `policy_run_dir` says where each method's runs live:
+
+    <out>/agent<i>/contextualizer/      stage 1 of agent i (clsdp only)
+    <out>/agent<i>/action-expert/       the policy of agent i (clsdp, wo_cls)
+    <out>/joint/action-expert/          the one centralized policy (dp, large_dp)
 """
 
 from __future__ import annotations
@@ -26,14 +31,20 @@ import torch
 from safetensors.torch import load_file, save_file
 from torch import nn
 
-from clsdp.config import ExperimentConfig, from_dict, save_config
+from clsdp.config import ExperimentConfig, from_dict, is_centralized, save_config
+from clsdp.constants import ACTION_DIM
 from clsdp.data.normalizer import Normalizer
 from clsdp.models.action_expert import ActionExpert, CLSDPAgent
-from clsdp.models.contextualizer import Contextualizer, ContextualizerPrior
+from clsdp.models.centralized import CentralizedDP
+from clsdp.models.contextualizer import Contextualizer, ContextualizerPrior, KinematicsDecoder, KinematicsEncoder
 from clsdp.models.encoders import pretrained_prefixes
-from clsdp.models.policy import CLSDPPolicy
+from clsdp.models.policy import CentralizedDPPolicy, ChunkedPolicy, CLSDPPolicy
 
 CHECKPOINTS = "checkpoints"
+JOINT_RUN = "joint"
+"""Folder of the centralized methods' run under the run root (instead of agent<i>)."""
+POLICY_STAGE = "action-expert"
+"""Stage name of the deployed policy of every method."""
 MODEL_FILE, EMA_FILE, CONFIG_FILE, STATE_DIR = "model.safetensors", "ema.safetensors", "config.json", "training_state"
 
 
@@ -165,8 +176,10 @@ def load_agent(
 ) -> CLSDPAgent:
     """Rebuild a stage-2 CLS-DP agent (prior + action-expert) from its checkpoint directory."""
     cfg, raw = read_checkpoint_config(ckpt)
-    if raw.get("stage") != "action-expert":
+    if raw.get("stage") != POLICY_STAGE:
         raise ValueError(f"{ckpt} is a {raw.get('stage')!r} checkpoint, not an action-expert one")
+    if is_centralized(cfg.method):
+        raise ValueError(f"{ckpt} is a centralized {cfg.method!r} checkpoint: load it with load_centralized")
     check_compatible(cfg, ckpt, num_agents, action_dim)
     norm = _placeholder_normalizer(raw)
     prior = ContextualizerPrior(cfg.contextualizer) if cfg.action_expert.use_latent else None
@@ -179,3 +192,72 @@ def load_policy(ckpt: Path, num_agents: int, action_dim: int, sampler: str | Non
                 num_inference_steps: int | None = None) -> CLSDPPolicy:
     """A ready-to-run decentralized policy for one agent of a task with `num_agents` arms."""
     return CLSDPPolicy(load_agent(ckpt, num_agents, action_dim), sampler, num_inference_steps)
+
+
+def load_centralized(
+    ckpt: Path, num_agents: int | None = None, action_dim: int | None = None, use_ema: bool = True
+) -> CentralizedDP:
+    """Rebuild a DP / LargeDP model from its checkpoint directory (EMA weights by default)."""
+    cfg, raw = read_checkpoint_config(ckpt)
+    if raw.get("stage") != POLICY_STAGE or not is_centralized(cfg.method):
+        raise ValueError(f"{ckpt} is a {cfg.method!r} {raw.get('stage')!r} checkpoint, not a centralized policy")
+    check_compatible(cfg, ckpt, num_agents, action_dim)
+    model = CentralizedDP(cfg.action_expert, _placeholder_normalizer(raw))
+    load_weights(model, Path(ckpt) / (EMA_FILE if use_ema else MODEL_FILE))
+    return model.eval()
+
+
+def policy_run_dir(run_root: Path, method: str, agent: int | None = None) -> Path:
+    """Run folder of the deployed policy: <root>/agent<i>/action-expert, or <root>/joint/action-expert."""
+    if is_centralized(method):
+        return Path(run_root) / JOINT_RUN / POLICY_STAGE
+    if agent is None:
+        raise ValueError(f"method {method!r} is decentralized: give the agent index")
+    return Path(run_root) / f"agent{agent}" / POLICY_STAGE
+
+
+def _latest_of(run_dir: Path, method: str) -> Path:
+    """The latest checkpoint of `run_dir`, whose config must record `method`."""
+    ckpt = latest_checkpoint(run_dir)
+    if ckpt is None:
+        raise FileNotFoundError(f"no {method!r} checkpoint under {run_dir}")
+    found = read_checkpoint_config(ckpt)[0].method
+    if found != method:
+        raise ValueError(f"{ckpt} is a {found!r} checkpoint, but method {method!r} was asked for")
+    return ckpt
+
+
+def load_team_policies(
+    run_dir: Path, method: str, num_agents: int, sampler: str | None = None, num_inference_steps: int | None = None,
+    *, action_dim: int = ACTION_DIM, use_ema: bool = True,
+) -> list[ChunkedPolicy] | ChunkedPolicy:
+    """The deployed policies of a run root for a task with `num_agents` arms.
+
+    Decentralized methods (`clsdp`, `wo_cls`): a list of N `CLSDPPolicy`, agent i's from the latest
+    checkpoint of <run_dir>/agent<i>/action-expert. Centralized (`dp`, `large_dp`): one
+    `CentralizedDPPolicy` from <run_dir>/joint/action-expert. Raises ValueError when a checkpoint's
+    method, agent count or action dim differ from the asked ones.
+    """
+    if is_centralized(method):
+        ckpt = _latest_of(policy_run_dir(run_dir, method), method)
+        return CentralizedDPPolicy(load_centralized(ckpt, num_agents, action_dim, use_ema), sampler, num_inference_steps)
+    return [
+        CLSDPPolicy(load_agent(_latest_of(policy_run_dir(run_dir, method, i), method), num_agents, action_dim, use_ema),
+                    sampler, num_inference_steps)
+        for i in range(num_agents)
+    ]
+
+
+def training_only_parameters(run_dir: Path, method: str, num_agents: int) -> int:
+    """Parameters trained but not deployed: for `clsdp`, the stage-1 kinematics encoder + decoder of
+    every agent (sizes from each agent's policy checkpoint config); 0 for the other methods."""
+    if method != "clsdp":
+        return 0
+    total = 0
+    for i in range(num_agents):
+        cfg = read_checkpoint_config(_latest_of(policy_run_dir(run_dir, method, i), method))[0]
+        check_compatible(cfg, run_dir, num_agents, None)
+        with torch.device("meta"):
+            modules = (KinematicsEncoder(cfg.contextualizer), KinematicsDecoder(cfg.contextualizer))
+        total += sum(p.numel() for m in modules for p in m.parameters())
+    return total

@@ -1,15 +1,21 @@
-"""`clsdp train {contextualizer,action-expert}`: the two CLS-DP training stages, per agent.
+"""`clsdp train {contextualizer,action-expert}`: the CLS-DP stages per agent, and the baselines.
 
-    # stage 1 then stage 2 for every agent of a dataset built by `clsdp data build`
+    # CLS-DP: stage 1 then stage 2 for every agent of a dataset built by `clsdp data build`
     clsdp train contextualizer --dataset data/LiftBarrier --out runs/lift --preset cpu
     clsdp train action-expert  --dataset data/LiftBarrier --out runs/lift --preset cpu
+    # baselines (no stage 1): "Ours w/o CLS" per agent, centralized DP / LargeDP on the joint data
+    clsdp train action-expert --method wo_cls   --dataset data/LiftBarrier --out runs/lift-wo-cls
+    clsdp train action-expert --method dp       --dataset data/LiftBarrier --out runs/lift-dp
+    clsdp train action-expert --method large_dp --dataset data/LiftBarrier --out runs/lift-large-dp
     # tiny synthetic data, one agent, resumable
     clsdp train contextualizer --synthetic --agent 0 --steps 50 --out runs/smoke [--resume]
     # several processes / GPUs (DDP)
     accelerate launch --multi_gpu --num_processes 2 -m clsdp.cli train contextualizer ...
 
-Runs land in <out>/agent<i>/<stage>/ (checkpoints/, tb/, metrics.jsonl); stage 2 reads the
-latest stage-1 checkpoint of <contextualizer-run or out>/agent<i>/contextualizer/.
+Runs land in <out>/agent<i>/<stage>/ (checkpoints/, tb/, metrics.jsonl), or <out>/joint/action-expert/
+for `dp` / `large_dp`; CLS-DP's stage 2 reads the latest stage-1 checkpoint of
+<contextualizer-run or out>/agent<i>/contextualizer/. All methods share the preset's hyperparameters
+and the one training loop; the method is recorded in every checkpoint's config.json.
 """
 
 from __future__ import annotations
@@ -22,11 +28,12 @@ from typing import Annotated, Literal
 
 import tyro
 from accelerate import Accelerator
+from torch.utils.data import Dataset
 
-from clsdp.config import PRESETS, ExperimentConfig
-from clsdp.training.checkpoint import check_compatible, latest_checkpoint, read_checkpoint_config
-from clsdp.training.data import dataset_num_agents, make_dataset
-from clsdp.training.loop import make_accelerator, train
+from clsdp.config import PRESETS, ExperimentConfig, apply_method, is_centralized
+from clsdp.training.checkpoint import check_compatible, latest_checkpoint, policy_run_dir, read_checkpoint_config
+from clsdp.training.data import dataset_num_agents, make_dataset, make_joint_dataset
+from clsdp.training.loop import Stage, make_accelerator, train
 from clsdp.training.stages import build_stage
 
 
@@ -35,7 +42,9 @@ class TrainArgs:
     """Train one CLS-DP stage for one agent or all agents of a task."""
 
     stage: Annotated[Literal["contextualizer", "action-expert"], tyro.conf.Positional]
-    """Which stage to train (stage 2 = action-expert needs stage 1 done)."""
+    """Which stage to train (CLS-DP's stage 2 = action-expert needs stage 1 done)."""
+    method: Literal["clsdp", "wo_cls", "dp", "large_dp"] = "clsdp"
+    """`clsdp`; `wo_cls` (no latent); `dp` / `large_dp` (centralized, joint data). Only `clsdp` has stage 1."""
     out: Path = Path("runs/clsdp")
     """Run root; each agent/stage gets <out>/agent<i>/<stage>/."""
     dataset: Path | None = None
@@ -69,7 +78,7 @@ _TRAIN_OVERRIDES = ("steps", "epochs", "batch_size", "lr", "warmup_steps", "chec
 
 def experiment_config(args: TrainArgs, num_agents: int) -> ExperimentConfig:
     """The preset with the command-line overrides applied to this stage's TrainConfig."""
-    cfg = PRESETS[args.preset]().with_dims(num_agents=num_agents)
+    cfg = apply_method(PRESETS[args.preset]().with_dims(num_agents=num_agents), args.method)
     if args.pretrained_path:
         enc = dataclasses.replace(cfg.contextualizer.prior_encoders, pretrained_path=args.pretrained_path)
         cfg = dataclasses.replace(cfg, contextualizer=dataclasses.replace(cfg.contextualizer, prior_encoders=enc))
@@ -87,35 +96,63 @@ def _agents(args: TrainArgs, num_agents: int) -> list[int]:
     return [i]
 
 
+def _check_resume(args: TrainArgs, run_dir: Path, cfg: ExperimentConfig) -> None:
+    last = latest_checkpoint(run_dir)
+    if args.resume and last is not None:
+        found = read_checkpoint_config(last)[0]
+        check_compatible(found, last, cfg.dims.num_agents, cfg.dims.action_dim)
+        if found.method != cfg.method:
+            raise SystemExit(f"--resume: {last} is a {found.method!r} run, not {cfg.method!r}")
+
+
+def _train_and_summarize(args: TrainArgs, stage: Stage, dataset: Dataset, run_dir: Path, cfg: ExperimentConfig,
+                         acc: Accelerator, agent: int | None) -> dict:
+    summary = {"agent": "joint" if agent is None else agent, "method": cfg.method, "stage": args.stage,
+               **train(stage, dataset, run_dir, cfg, args.resume, acc)}
+    if acc.is_main_process:
+        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def train_joint(args: TrainArgs, num_agents: int, acc: Accelerator) -> dict:
+    """Train the one centralized policy (`dp`, `large_dp`) on the joint windows of all agents."""
+    cfg = experiment_config(args, num_agents)
+    dataset, normalizer = make_joint_dataset(None if args.synthetic else args.dataset, cfg.dims, args.synthetic_samples)
+    run_dir = policy_run_dir(args.out, cfg.method)
+    _check_resume(args, run_dir, cfg)
+    return _train_and_summarize(args, build_stage(args.stage, cfg, normalizer, None), dataset, run_dir, cfg, acc, None)
+
+
 def train_agent(args: TrainArgs, agent: int, num_agents: int, acc: Accelerator) -> dict:
     """Train `args.stage` for one agent; returns the run summary (also written to summary.json)."""
     cfg = experiment_config(args, num_agents)
     dataset, normalizer = make_dataset(None if args.synthetic else args.dataset, agent, cfg.dims, args.synthetic_samples)
     run_dir = args.out / f"agent{agent}" / args.stage
-    last = latest_checkpoint(run_dir)
-    if args.resume and last is not None:
-        check_compatible(read_checkpoint_config(last)[0], last, num_agents, cfg.dims.action_dim)
+    _check_resume(args, run_dir, cfg)
     ctx_ckpt = None
-    if args.stage == "action-expert":
+    if args.stage == "action-expert" and cfg.action_expert.use_latent:
         ctx_run = (args.contextualizer_run or args.out) / f"agent{agent}" / "contextualizer"
         ctx_ckpt = latest_checkpoint(ctx_run)
         if ctx_ckpt is None:
             raise SystemExit(f"clsdp train action-expert: no contextualizer checkpoint under {ctx_run}; train stage 1 first")
-    stage = build_stage(args.stage, cfg, normalizer, ctx_ckpt)
-    summary = {"agent": agent, "stage": args.stage, **train(stage, dataset, run_dir, cfg, args.resume, acc)}
-    if acc.is_main_process:
-        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    return summary
+    return _train_and_summarize(args, build_stage(args.stage, cfg, normalizer, ctx_ckpt), dataset, run_dir, cfg, acc, agent)
 
 
 def run(argv: list[str]) -> None:
     args = tyro.cli(TrainArgs, args=argv, prog="clsdp train")
     if not args.synthetic and args.dataset is None:
         raise SystemExit("clsdp train: give --dataset <folder from `clsdp data build`> or --synthetic")
+    if args.stage == "contextualizer" and args.method != "clsdp":
+        raise SystemExit(f"clsdp train: method {args.method!r} has no contextualizer stage; train only action-expert")
+    if is_centralized(args.method) and args.agent != "all":
+        raise SystemExit(f"clsdp train: method {args.method!r} is one centralized policy; drop --agent")
     if args.synthetic:
         num_agents = args.synthetic_agents
     else:
         num_agents = dataset_num_agents(make_dataset(args.dataset, 0, PRESETS[args.preset]().dims)[0])
     acc = make_accelerator()
+    if is_centralized(args.method):
+        acc.print(json.dumps(train_joint(args, num_agents, acc)))
+        return
     for agent in _agents(args, num_agents):
         acc.print(json.dumps(train_agent(args, agent, num_agents, acc)))

@@ -17,7 +17,8 @@ from torch.utils.data import Dataset, Sampler
 from clsdp.constants import PRIV_FUTURE_STATES, agent_uid
 from clsdp.data.normalizer import Normalizer
 from clsdp.models.dims import TaskDims
-from clsdp.training.synthetic import SyntheticAgentDataset
+from clsdp.training.synthetic import SyntheticAgentDataset, SyntheticJointDataset
+
 
 def make_dataset(
     path: Path | None, agent_index: int, dims: TaskDims, synthetic_samples: int = 0
@@ -34,6 +35,19 @@ def make_dataset(
 
     ds = WindowedAgentDataset(path, agent_index, dims.history, dims.horizon, dims.image_size)
     return ds, Normalizer.load(normalizer_path(Path(path), agent_uid(agent_index)))
+
+
+def make_joint_dataset(path: Path | None, dims: TaskDims, synthetic_samples: int = 0) -> tuple[Dataset, Normalizer]:
+    """All agents' windows with the joint action, for the centralized DP baselines, and the joint
+    normalizer `clsdp data build` wrote (`normalizer/joint.safetensors`); `path=None` is synthetic."""
+    if path is None:
+        ds = SyntheticJointDataset(synthetic_samples, dims)
+        return ds, ds.fit_normalizer()
+    from clsdp.data.dataset import JointWindowedDataset
+    from clsdp.data.store import JOINT_NORMALIZER, normalizer_path
+
+    ds = JointWindowedDataset(path, dims.history, dims.horizon, dims.image_size)
+    return ds, Normalizer.load(normalizer_path(Path(path), JOINT_NORMALIZER))
 
 
 def dataset_num_agents(dataset: Dataset) -> int:

@@ -2,17 +2,20 @@
 
 * `contextualizer_stage`: the CVAE, loss = beta(step) * KL + reconstruction, beta warmed up
   linearly over the first `kl_warmup_fraction` of the steps.
-* `action_expert_stage`: the diffusion action-expert with the frozen prior of a stage-1
-  checkpoint (EMA weights), loss = masked noise-prediction MSE.
+* `action_expert_stage`: the diffusion policy of the config's method, loss = masked
+  noise-prediction MSE: for `clsdp` the action-expert with the frozen prior of a stage-1
+  checkpoint (EMA weights); for `wo_cls` the same expert without a latent; for `dp` /
+  `large_dp` the centralized `CentralizedDP` over the joint data (no stage 1 for these three).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from clsdp.config import ExperimentConfig
+from clsdp.config import ExperimentConfig, is_centralized
 from clsdp.data.normalizer import Normalizer
 from clsdp.models.action_expert import ActionExpert, CLSDPAgent
+from clsdp.models.centralized import CentralizedDP
 from clsdp.models.contextualizer import Contextualizer, kl_beta_at
 from clsdp.training.checkpoint import load_contextualizer
 from clsdp.training.loop import Stage
@@ -30,7 +33,11 @@ def contextualizer_stage(cfg: ExperimentConfig, normalizer: Normalizer) -> Stage
 
 
 def action_expert_stage(cfg: ExperimentConfig, normalizer: Normalizer, contextualizer_ckpt: Path | None) -> Stage:
-    """Needs `contextualizer_ckpt` unless the config is the "w/o CLS" ablation (use_latent=False)."""
+    """Needs `contextualizer_ckpt` exactly for `clsdp` (the latent-conditioned expert)."""
+    if is_centralized(cfg.method):
+        if contextualizer_ckpt is not None:
+            raise ValueError(f"method {cfg.method!r} uses no contextualizer")
+        return Stage(name="action-expert", model=CentralizedDP(cfg.action_expert, normalizer), train=cfg.stage2)
     prior, extra = None, {}
     if cfg.action_expert.use_latent:
         if contextualizer_ckpt is None:
@@ -46,6 +53,8 @@ def action_expert_stage(cfg: ExperimentConfig, normalizer: Normalizer, contextua
 
 def build_stage(name: str, cfg: ExperimentConfig, normalizer: Normalizer, contextualizer_ckpt: Path | None) -> Stage:
     if name == "contextualizer":
+        if cfg.method != "clsdp":
+            raise ValueError(f"method {cfg.method!r} has no contextualizer stage; train only the action-expert")
         return contextualizer_stage(cfg, normalizer)
     if name == "action-expert":
         return action_expert_stage(cfg, normalizer, contextualizer_ckpt)

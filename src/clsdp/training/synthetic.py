@@ -93,3 +93,38 @@ class SyntheticAgentDataset(Dataset):
             ACTION: np.concatenate([s[ACTION] for s in samples]),
             PRIV_FUTURE_STATES: np.concatenate([s[PRIV_FUTURE_STATES].reshape(-1, self.dims.state_dim) for s in samples]),
         })
+
+
+class SyntheticJointDataset(Dataset):
+    """The same synthetic episodes seen by a centralized policy, in `JointWindowedDataset`'s layout:
+
+    OBS_IMAGE (N, L, 3, s, s), OBS_STATE (N, L, d_s), INSTRUCTION str, ACTION (H, N * d_a)
+    agent-major, ACTION_IS_PAD (H,). Sample i of agent j here equals sample i of
+    `SyntheticAgentDataset(..., agent_index=j)` (same seed, same phase and instruction).
+    """
+
+    def __init__(self, num_samples: int, dims: TaskDims, seed: int = 0) -> None:
+        self.dims = dims
+        self.agents = [SyntheticAgentDataset(num_samples, dims, j, seed) for j in range(dims.num_agents)]
+
+    def __len__(self) -> int:
+        return len(self.agents[0])
+
+    def __getitem__(self, i: int) -> dict:
+        items = [ds[i] for ds in self.agents]
+        return {
+            OBS_IMAGE: torch.stack([it[OBS_IMAGE] for it in items]),  # (N, L, 3, s, s)
+            OBS_STATE: torch.stack([it[OBS_STATE] for it in items]),  # (N, L, d_s)
+            INSTRUCTION: items[0][INSTRUCTION],
+            ACTION: torch.cat([it[ACTION] for it in items], dim=-1),  # (H, N * d_a)
+            ACTION_IS_PAD: items[0][ACTION_IS_PAD],
+        }
+
+    def fit_normalizer(self) -> Normalizer:
+        """Like `normalizer/joint.safetensors`: concatenated (N * d_a) actions, qpos pooled over agents."""
+        per_agent = [[ds._arrays(i) for i in range(len(self))] for ds in self.agents]
+        actions = np.concatenate([np.concatenate([s[ACTION] for s in samples]) for samples in per_agent], axis=1)
+        return Normalizer.fit({
+            ACTION: actions,  # (len * H, N * d_a)
+            OBS_STATE: np.concatenate([s[OBS_STATE] for samples in per_agent for s in samples]),  # pooled
+        })

@@ -1,0 +1,119 @@
+"""The centralized Diffusion Policy baselines (DP, LargeDP): one policy over every agent.
+
+`CentralizedDP` reads all N head cameras and all N proprio histories and denoises the joint
+action chunk (B, H, N * d_a) with the same pieces as the CLS-DP action-expert: the ResNet-18-GN
+`ImageFeatureEncoder`, the conditional 1D U-Net (FiLM only: no latent, no cross-attention), the
+diffusers scheduler factory and the masked noise-prediction loss. It is built from the same
+`ActionExpertConfig` as CLS-DP (`use_latent=False`); LargeDP is the same class with a larger
+config (see `clsdp.config.apply_method`).
+
+Image encoders: one ResNet per camera (not shared), as diffusion_policy's image workspaces
+(`share_rgb_model: False`) and lerobot's `use_separate_rgb_encoder_per_camera` option do: the
+N head cameras see different scenes, and a per-camera encoder is the faithful choice.
+
+Input layout: the model's canonical batch is the `JointWindowedDataset` one, agent-major:
+
+    OBS_IMAGE      (B, N, L, 3, h, w) float in [0, 1]
+    OBS_STATE      (B, N, L, d_s)
+    ACTION         (B, H, N * d_a)  agent-major per step: [a^0_k, a^1_k, ...]   (training only)
+    ACTION_IS_PAD  (B, H)                                                        (training only)
+
+At deployment `ChunkedPolicy` stacks the per-step joint view (B, N, ...) of
+`CentralizedTeam.joint_view` to a time-major window (B, L, N, ...); `joint_window_to_batch` is
+the one place that turns it into the canonical layout.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from clsdp.constants import ACTION, ACTION_IS_PAD, OBS_IMAGE, OBS_STATE
+from clsdp.data.normalizer import Normalizer
+from clsdp.models.action_expert import ActionExpertConfig, diffusion_loss, make_noise_scheduler, reverse_diffusion
+from clsdp.models.encoders import ImageFeatureEncoder
+from clsdp.models.unet import ConditionalUnet1D
+
+JOINT_OBS_KEYS = (OBS_IMAGE, OBS_STATE)
+"""What the centralized policy reads from `CentralizedTeam.joint_view` (no instruction: DP is
+trained per task without language)."""
+
+
+def joint_window_to_batch(window: dict) -> dict:
+    """Eval window, time-major (B, L, N, ...) -> the model's agent-major batch (B, N, L, ...).
+
+    OBS_IMAGE (B, L, N, 3, h, w) -> (B, N, L, 3, h, w); OBS_STATE (B, L, N, d_s) -> (B, N, L, d_s).
+    """
+    return {k: window[k].transpose(1, 2) for k in JOINT_OBS_KEYS}
+
+
+def joint_normalizer_dims(cfg: ActionExpertConfig) -> dict[str, int]:
+    """Widths of the joint normalizer (`normalizer/joint.safetensors`): N * d_a actions, pooled d_s qpos."""
+    d = cfg.dims
+    return {ACTION: d.num_agents * d.action_dim, OBS_STATE: d.state_dim}
+
+
+def joint_global_cond_dim(cfg: ActionExpertConfig) -> int:
+    """FiLM condition: N cameras x L frames of (image feature + qpos)."""
+    return cfg.dims.num_agents * cfg.global_cond_dim
+
+
+class CentralizedDP(nn.Module):
+    """eps-prediction diffusion over the normalized joint action chunk; `forward(batch) -> (loss, metrics)`."""
+
+    def __init__(self, cfg: ActionExpertConfig, normalizer: Normalizer) -> None:
+        super().__init__()
+        if cfg.use_latent:
+            raise ValueError("the centralized DP has no latent: build it from a config with use_latent=False")
+        widths = normalizer.dims()
+        if widths.get(ACTION) != joint_normalizer_dims(cfg)[ACTION]:
+            raise ValueError(f"the normalizer's action width {widths.get(ACTION)} is not N * d_a = "
+                             f"{joint_normalizer_dims(cfg)[ACTION]}: use the joint normalizer (normalizer/joint)")
+        self.config = cfg
+        self.normalizer = normalizer
+        n = cfg.dims.num_agents
+        self.image_encoders = nn.ModuleList(
+            ImageFeatureEncoder(cfg.image_encoder, cfg.image_feature_dim) for _ in range(n)
+        )
+        self.joint_action_dim = n * cfg.dims.action_dim
+        self.unet = ConditionalUnet1D(cfg.unet, self.joint_action_dim, joint_global_cond_dim(cfg), None)
+        self.noise_scheduler = make_noise_scheduler(cfg.diffusion, "ddpm")
+
+    def global_condition(self, batch: dict) -> torch.Tensor:
+        """OBS_IMAGE (B, N, L, 3, h, w), OBS_STATE (B, N, L, d_s) -> (B, N * L * (F + d_s))."""
+        images = batch[OBS_IMAGE]
+        b, n, l = images.shape[:3]
+        if n != len(self.image_encoders):
+            raise ValueError(f"batch has {n} cameras, the model was built for {len(self.image_encoders)} agents")
+        feats = torch.stack(
+            [enc(images[:, i].flatten(0, 1)).view(b, l, -1) for i, enc in enumerate(self.image_encoders)], dim=1
+        )  # (B, N, L, F)
+        state = self.normalizer.normalize(OBS_STATE, batch[OBS_STATE])  # (B, N, L, d_s)
+        return torch.cat([feats, state], dim=-1).flatten(1)  # (B, N * L * (F + d_s))
+
+    def compute_loss(self, batch: dict) -> torch.Tensor:
+        """Masked MSE between predicted and true noise. ACTION (B, H, N * d_a), ACTION_IS_PAD (B, H)."""
+        actions = self.normalizer.normalize(ACTION, batch[ACTION])  # (B, H, N * d_a)
+        cond = self.global_condition(batch)
+        return diffusion_loss(self.unet, self.noise_scheduler, self.config.diffusion, actions, cond, None,
+                              batch[ACTION_IS_PAD])
+
+    def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
+        loss = self.compute_loss(batch)
+        return loss, {"diffusion": loss.item(), "loss": loss.item()}
+
+    @torch.no_grad()
+    def generate_actions(
+        self,
+        batch: dict,
+        generator: torch.Generator | None = None,
+        noise: torch.Tensor | None = None,
+        sampler: str | None = None,
+        num_inference_steps: int | None = None,
+    ) -> torch.Tensor:
+        """Agent-major observation batch -> unnormalized joint action chunk (B, H, N * d_a)."""
+        cond = self.global_condition(batch)
+        shape = (cond.shape[0], self.config.dims.horizon, self.joint_action_dim)
+        x = reverse_diffusion(self.unet, self.config.diffusion, cond, None, shape, generator, noise, sampler,
+                              num_inference_steps)
+        return self.normalizer.unnormalize(ACTION, x)
