@@ -3,30 +3,27 @@
 from __future__ import annotations
 
 import dataclasses
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from helpers.tiny import save_tiny_bert, tiny_config
 
-from helpers.tiny import save_tiny_bert, tiny_config  # noqa: E402
-
-from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES  # noqa: E402
-from clsdp.data.build import BuildConfig, build_dataset  # noqa: E402
-from clsdp.envs.make import make_env  # noqa: E402
-from clsdp.evaluation.rollout import RolloutSettings, evaluate  # noqa: E402
-from clsdp.evaluation.team import DecentralizedTeam, to_policy_image  # noqa: E402
-from clsdp.evaluation.team_factory import TeamFactory  # noqa: E402
-from clsdp.experts.demos import DemoConfig, generate_demos  # noqa: E402
-from clsdp.models.dims import TaskDims  # noqa: E402
-from clsdp.models.policy import ChunkedPolicy  # noqa: E402
-from clsdp.seeds import eval_seeds  # noqa: E402
-from clsdp.training.checkpoint import latest_checkpoint  # noqa: E402
-from clsdp.training.data import make_dataset  # noqa: E402
-from clsdp.training.loop import train  # noqa: E402
-from clsdp.training.stages import build_stage  # noqa: E402
+from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES
+from clsdp.data.build import BuildConfig, build_dataset
+from clsdp.envs.make import make_env
+from clsdp.evaluation.rollout import RolloutSettings, evaluate
+from clsdp.evaluation.team import DecentralizedTeam, to_policy_image
+from clsdp.evaluation.team_factory import TeamFactory
+from clsdp.experts.demos import DemoConfig, generate_demos
+from clsdp.models.dims import TaskDims
+from clsdp.models.policy import ChunkedPolicy
+from clsdp.seeds import eval_seeds
+from clsdp.training.checkpoint import latest_checkpoint
+from clsdp.training.data import make_dataset
+from clsdp.training.loop import train
+from clsdp.training.stages import build_stage
 
 CAMERA = (32, 32)
 

@@ -1,4 +1,6 @@
-"""Fixtures: a tiny text model on disk and a tiny experiment config (see tests/helpers/tiny.py)."""
+"""Shared fixtures: a tiny text model on disk and a tiny experiment config (tests/helpers/tiny.py).
+
+Also pins torch to one intra-op thread for the whole suite."""
 
 import sys
 from pathlib import Path
@@ -6,7 +8,7 @@ from pathlib import Path
 import pytest
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from helpers.tiny import save_tiny_bert, tiny_config  # noqa: E402
 
