@@ -33,8 +33,8 @@ class QuickstartArgs:
     """Square head-camera resolution for demos and evaluation."""
     image_size: int = 64
     """Policy image size (the cpu preset's)."""
-    stage1_steps: int = 300
-    stage2_steps: int = 600
+    stage1_steps: int = 400
+    stage2_steps: int = 800
     eval_episodes: int = 4
     workers: int = 2
     ddim_steps: int = 10

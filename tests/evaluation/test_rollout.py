@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 import torch
-
 from helpers.tiny import save_tiny_bert, tiny_config
 
 from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES

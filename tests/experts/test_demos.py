@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import json
-
+import h5py
 import numpy as np
 import pytest
 import torch
@@ -11,7 +10,6 @@ from mani_skill.trajectory.dataset import load_h5_data
 from mani_skill.trajectory.utils import index_dict
 from mani_skill.utils.io_utils import load_json
 
-import h5py
 from clsdp.constants import ACTION, OBS_IMAGE, PRIV_FUTURE_STATES, agent_uid
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.dataset import WindowedAgentDataset

@@ -8,7 +8,12 @@ from helpers.tiny import save_tiny_siglip
 from safetensors.torch import load_file
 
 from clsdp.models.encoders import (
-    ImageFeatureEncoder, PriorEncoderConfig, ResNet18GN, ResNetConfig, build_prior_encoders, pretrained_prefixes,
+    ImageFeatureEncoder,
+    PriorEncoderConfig,
+    ResNet18GN,
+    ResNetConfig,
+    build_prior_encoders,
+    pretrained_prefixes,
 )
 
 

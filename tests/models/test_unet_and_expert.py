@@ -9,7 +9,12 @@ from torch.utils.data import DataLoader
 
 from clsdp.config import ExperimentConfig
 from clsdp.models.action_expert import (
-    ActionExpert, ActionExpertConfig, CLSDPAgent, DiffusionConfig, make_noise_scheduler, masked_mse,
+    ActionExpert,
+    ActionExpertConfig,
+    CLSDPAgent,
+    DiffusionConfig,
+    make_noise_scheduler,
+    masked_mse,
 )
 from clsdp.models.contextualizer import ContextualizerPrior
 from clsdp.models.dims import TaskDims

@@ -12,7 +12,13 @@ from torch.utils.data import DataLoader
 from clsdp.config import ExperimentConfig
 from clsdp.constants import ACTION_DIM, OBS_IMAGE
 from clsdp.training.checkpoint import (
-    CHECKPOINTS, EMA_FILE, MODEL_FILE, latest_checkpoint, load_agent, load_contextualizer, load_policy,
+    CHECKPOINTS,
+    EMA_FILE,
+    MODEL_FILE,
+    latest_checkpoint,
+    load_agent,
+    load_contextualizer,
+    load_policy,
 )
 from clsdp.training.loop import METRICS_FILE, lr_factor, train
 from clsdp.training.stages import build_stage

@@ -11,7 +11,11 @@ from clsdp.config import ExperimentConfig, apply_method
 from clsdp.constants import INSTRUCTION, OBS_IMAGE, OBS_STATE
 from clsdp.models.policy import CentralizedDPPolicy, CLSDPPolicy
 from clsdp.training.checkpoint import (
-    CONFIG_FILE, latest_checkpoint, load_team_policies, policy_run_dir, training_only_parameters,
+    CONFIG_FILE,
+    latest_checkpoint,
+    load_team_policies,
+    policy_run_dir,
+    training_only_parameters,
 )
 from clsdp.training.loop import train
 from clsdp.training.stages import build_stage

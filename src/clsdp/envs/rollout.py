@@ -9,8 +9,6 @@ is enough to check the scene, the cameras and the render profile. Writes, under 
 from __future__ import annotations
 
 import dataclasses
-import os
-import tempfile
 from pathlib import Path
 
 import imageio.v2 as imageio
@@ -18,6 +16,7 @@ import numpy as np
 import tyro
 from tqdm import trange
 
+from clsdp.atomic import atomic_output
 from clsdp.constants import agent_uid
 from clsdp.envs.base import camera_uids
 from clsdp.envs.make import make_env
@@ -54,10 +53,8 @@ def tile_cameras(obs: dict, cameras: list[str]) -> np.ndarray:
 
 
 def write_atomic_image(path: Path, image: np.ndarray) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=path.suffix)
-    os.close(fd)
-    imageio.imwrite(tmp, image)
-    os.replace(tmp, path)
+    with atomic_output(path) as tmp:
+        imageio.imwrite(tmp, image)
 
 
 def rollout(args: RolloutArgs) -> dict[str, Path]:
@@ -83,10 +80,8 @@ def rollout(args: RolloutArgs) -> dict[str, Path]:
     finally:
         env.close()
     written["video"] = args.out / f"{stem}.mp4"
-    fd, tmp = tempfile.mkstemp(dir=args.out, suffix=".mp4")
-    os.close(fd)
-    imageio.mimwrite(tmp, frames, fps=20, macro_block_size=1)
-    os.replace(tmp, written["video"])
+    with atomic_output(written["video"]) as tmp:
+        imageio.mimwrite(tmp, frames, fps=20, macro_block_size=1)
     return written
 
 

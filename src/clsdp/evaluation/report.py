@@ -22,9 +22,10 @@ from statistics import fmean
 
 import tyro
 
+from clsdp.atomic import atomic_write
 from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.metrics import SuccessKey, parameter_efficiency, success_rate, wilson_interval
-from clsdp.evaluation.results import EvalResults, ResultsFileError, atomic_write, load_results_files
+from clsdp.evaluation.results import EvalResults, ResultsFileError, load_results_files
 
 REPORT_SCHEMA = "clsdp.report/1"
 PREFERRED_METHODS: tuple[str, ...] = ("clsdp", "wo_cls", "dp", "large_dp")

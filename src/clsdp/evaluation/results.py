@@ -8,12 +8,12 @@ the bad field. Only the episodes are stored; rates and intervals are derived by 
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from clsdp.atomic import atomic_write
 from clsdp.envs.registry import TASK_SPECS
 
 SCHEMA = "clsdp.eval/1"
@@ -196,20 +196,6 @@ def load_results_files(paths: Iterable[Path]) -> list[tuple[Path, EvalResults]]:
         unique.setdefault(path.resolve(), path)
     ordered = sorted(unique.values(), key=lambda p: p.as_posix())
     return [(p, EvalResults.from_dict(found[p], source=str(p))) for p in ordered]
-
-
-def atomic_write(path: Path, data: str | bytes) -> None:
-    """Write `data` to `path` through a temp file in the same folder and os.replace."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        if isinstance(data, bytes):
-            tmp.write_bytes(data)
-        else:
-            tmp.write_text(data)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def save_results(results: EvalResults, path: Path) -> None:

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from clsdp.atomic import atomic_output
 from clsdp.envs.base import camera_uids
 from clsdp.envs.registry import task_spec
 
@@ -101,16 +102,10 @@ def _tile(obs: dict, cameras: list[str]) -> np.ndarray:
 
 
 def _write_video(path: Path, frames: list[np.ndarray]) -> None:
-    import os
-    import tempfile
-
     import imageio.v2 as imageio
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".mp4")
-    os.close(fd)
-    imageio.mimwrite(tmp, frames, fps=20, macro_block_size=1)
-    os.replace(tmp, path)
+    with atomic_output(path) as tmp:
+        imageio.mimwrite(tmp, frames, fps=20, macro_block_size=1)
 
 
 def _worker_episode(seed: int) -> EpisodeResult:

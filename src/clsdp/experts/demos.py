@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
-import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from tqdm import tqdm
 
+from clsdp.atomic import atomic_write
 from clsdp.envs.registry import task_spec
 from clsdp.seeds import check_demo_seeds
 
@@ -94,9 +94,7 @@ def _run_seed(args: tuple[DemoConfig, int]) -> SeedOutcome:
     recorder.finish(keep=result.success)
     outcome = SeedOutcome(seed, result.success, result.steps, result.seconds, result.failure)
     if not result.success:
-        tmp = failure_path(config.task_dir, seed).with_suffix(".partial")
-        tmp.write_text(json.dumps(asdict(outcome)))
-        os.replace(tmp, failure_path(config.task_dir, seed))
+        atomic_write(failure_path(config.task_dir, seed), json.dumps(asdict(outcome)))
     return outcome
 
 
@@ -162,7 +160,5 @@ def _write_manifest(config: DemoConfig, outcomes: dict[int, SeedOutcome], seeds:
         "workers": config.workers,
         "seconds_this_run": seconds,
     }
-    tmp = config.task_dir / "manifest.json.partial"
-    tmp.write_text(json.dumps(manifest, indent=2))
-    os.replace(tmp, config.task_dir / "manifest.json")
+    atomic_write(config.task_dir / "manifest.json", json.dumps(manifest, indent=2))
     return manifest

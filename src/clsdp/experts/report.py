@@ -8,15 +8,14 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
-import os
 import statistics
-import time
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from tqdm import tqdm
 
+from clsdp.atomic import atomic_write
 from clsdp.envs.registry import TASK_SPECS, task_spec
 
 _WORKER_ENVS: dict = {}
@@ -101,7 +100,4 @@ def _write(config: ReportConfig, summaries: list[TaskSummary]) -> None:
     payload = {"config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(config).items()},
                "tasks": [asdict(s) for s in summaries]}
     for suffix, text in ((".json", json.dumps(payload, indent=2)), (".md", markdown_table(summaries, config))):
-        target = config.out.with_suffix(suffix)
-        tmp = target.with_name(f".{target.name}.partial")
-        tmp.write_text(text)
-        os.replace(tmp, target)
+        atomic_write(config.out.with_suffix(suffix), text)

@@ -15,10 +15,9 @@ from abc import ABC, abstractmethod
 from collections import deque
 
 import torch
-
-from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS
 from torch import nn
 
+from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS
 from clsdp.models.action_expert import CLSDPAgent
 from clsdp.models.centralized import JOINT_OBS_KEYS, CentralizedDP, joint_window_to_batch
 from clsdp.models.dims import TaskDims

@@ -26,7 +26,13 @@ from tqdm.auto import tqdm
 
 from clsdp.config import ExperimentConfig
 from clsdp.training.checkpoint import (
-    MODEL_FILE, TrainingState, latest_checkpoint, load_training_state, load_weights, model_state, save_checkpoint,
+    MODEL_FILE,
+    TrainingState,
+    latest_checkpoint,
+    load_training_state,
+    load_weights,
+    model_state,
+    save_checkpoint,
 )
 from clsdp.training.config import TrainConfig
 from clsdp.training.data import EpochBatchSampler

@@ -16,7 +16,14 @@ import torch
 from torch.utils.data import Dataset
 
 from clsdp.constants import (
-    ACTION, ACTION_IS_PAD, AGENT_ID, INSTRUCTION, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_IS_PAD, PRIV_FUTURE_STATES,
+    ACTION,
+    ACTION_IS_PAD,
+    AGENT_ID,
+    INSTRUCTION,
+    OBS_IMAGE,
+    OBS_STATE,
+    PRIV_FUTURE_IS_PAD,
+    PRIV_FUTURE_STATES,
 )
 from clsdp.data.normalizer import Normalizer
 from clsdp.models.dims import TaskDims

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from clsdp.experts.executor import CLOSED, MultiArmExecutor
 from clsdp.experts.poses import closest_closing_axis, grasp_pose, shifted
 
