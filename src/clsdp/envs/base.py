@@ -156,7 +156,7 @@ class MultiArmTableEnv(BaseEnv):
         raise NotImplementedError
 
     def _sample_instructions(self, env_idx: torch.Tensor) -> None:
-        if not hasattr(self, "instruction_ids"):
+        if not hasattr(self, "instruction_ids"):  # first reset runs inside BaseEnv.__init__
             self.instruction_ids = np.zeros(self.num_envs, dtype=np.int64)
         draws = self._batched_episode_rng[env_idx].randint(0, len(self.phrasings))
         self.instruction_ids[env_idx.cpu().numpy()] = np.asarray(draws).reshape(-1)
