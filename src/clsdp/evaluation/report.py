@@ -190,8 +190,8 @@ def _header(report: Report, command: str) -> list[str]:
         f"- Preset: {', '.join(sorted({r.preset for r in results}))}.",
         f"- Encoders: {', '.join(f'`{e}`' for e in encoders)}.",
     ]
-    # "none": methods without a contextualizer prior (w/o CLS, DP, LargeDP) have no prior encoder.
-    not_siglip = [e for e in encoders if "siglip" not in e.lower() and e != "none"]
+    # Methods without a contextualizer prior (w/o CLS, DP, LargeDP) have no prior encoder to compare.
+    not_siglip = [e for e in encoders if "siglip" not in e.lower() and not e.startswith(("none", "no prior"))]
     if not_siglip:
         lines += ["", f"> **Not comparable to the paper:** these results use "
                       f"{', '.join(f'`{e}`' for e in not_siglip)}, not the paper's SigLIP encoders "

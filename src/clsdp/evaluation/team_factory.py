@@ -5,9 +5,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from clsdp.config import ExperimentConfig
 from clsdp.evaluation.team import CentralizedTeam, DecentralizedTeam, Team
 
 METHOD_LABELS = {"clsdp": "CLS-DP (ours)", "wo_cls": "Ours w/o CLS", "dp": "DP", "large_dp": "LargeDP"}
+
+
+NO_PRIOR = "no prior"
+
+
+def encoder_description(cfg: ExperimentConfig) -> str:
+    """The prior encoders' name, or, for methods without a prior, the policy's image encoder."""
+    if cfg.prior_encoder_name != "none":
+        return cfg.prior_encoder_name
+    return f"{NO_PRIOR}; image {cfg.action_expert.image_encoder.name}(trained)"
 
 
 @dataclass(frozen=True)
@@ -38,7 +49,7 @@ class TeamFactory:
         cfg = read_checkpoint_config(latest_checkpoint(first))[0]
         return {
             "preset": cfg.preset,
-            "encoder": cfg.prior_encoder_name,
+            "encoder": encoder_description(cfg),
             "deployment_parameters": team.parameter_count(),
             "training_only_parameters": training_only_parameters(self.run_dir, self.method, self.num_agents),
         }
