@@ -27,12 +27,12 @@ _WORKER_ENV = None
 
 @dataclass(frozen=True)
 class DemoConfig:
-    """What to generate."""
+    """What to generate: the expert runs on seeds seed_start, seed_start+1, ... and keeps `num` successes."""
 
     task: str
-    num: int
+    num: int = 10
     """Successful demos wanted."""
-    out: Path
+    out: Path = Path("demos")
     seed_start: int = 0
     workers: int = 1
     camera_height: int = 240

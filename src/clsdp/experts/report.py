@@ -24,6 +24,8 @@ _WORKER_ENVS: dict = {}
 
 @dataclass(frozen=True)
 class ReportConfig:
+    """Success rate, mean length and speed of every expert over seeds (state mode, not recorded)."""
+
     tasks: tuple[str, ...] = tuple(TASK_SPECS)
     seeds: int = 100
     seed_start: int = 0

@@ -35,3 +35,12 @@ def grasp_camera_and_meat(ex: MultiArmExecutor) -> dict[int, sapien.Pose]:
     ex.move(grasps, "grasp")
     ex.set_gripper({i: CLOSED for i in grasps})
     return grasps
+
+
+def lift_camera_and_meat(ex: MultiArmExecutor, grasps: dict[int, sapien.Pose], meat_lift: float) -> None:
+    """Agents 0/1 raise the camera by CAMERA_LIFT while agent 2 raises the steak by `meat_lift`."""
+    ex.move({
+        CAMERA_LEFT: shifted(grasps[CAMERA_LEFT], dz=CAMERA_LIFT),
+        CAMERA_RIGHT: shifted(grasps[CAMERA_RIGHT], dz=CAMERA_LIFT),
+        MEAT: shifted(grasps[MEAT], dz=meat_lift),
+    }, "lift camera and steak")

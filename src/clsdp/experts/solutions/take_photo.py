@@ -7,7 +7,7 @@ import sapien
 
 from clsdp.experts.executor import CLOSED, MultiArmExecutor
 from clsdp.experts.poses import grasp_pose, shifted
-from clsdp.experts.solutions.camera_scene import CAMERA_LEFT, CAMERA_LIFT, CAMERA_RIGHT, MEAT, grasp_camera_and_meat
+from clsdp.experts.solutions.camera_scene import MEAT, grasp_camera_and_meat, lift_camera_and_meat
 
 SHUTTER = 3
 MEAT_LIFT = 0.10
@@ -21,11 +21,7 @@ PRESS_DEPTH = 0.006
 def solve(ex: MultiArmExecutor) -> None:
     env = ex.env.unwrapped
     grasps = grasp_camera_and_meat(ex)
-    ex.move({
-        CAMERA_LEFT: shifted(grasps[CAMERA_LEFT], dz=CAMERA_LIFT),
-        CAMERA_RIGHT: shifted(grasps[CAMERA_RIGHT], dz=CAMERA_LIFT),
-        MEAT: shifted(grasps[MEAT], dz=MEAT_LIFT),
-    }, "lift camera and steak")
+    lift_camera_and_meat(ex, grasps, MEAT_LIFT)
     lens = env.lens_center()[0].cpu().numpy()
     lens_axis = env.camera.pose.to_transformation_matrix()[0, :3, 0].cpu().numpy()
     steak_target = lens + STEAK_BEFORE_LENS * lens_axis
