@@ -151,6 +151,32 @@ def paper_preset() -> ExperimentConfig:
 PRESETS: dict[str, Callable[[], ExperimentConfig]] = {"cpu": cpu_preset, "paper": paper_preset}
 
 
+def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
+    """`cfg` with dotted-path fields replaced, e.g. ``action_expert.diffusion.prediction_type=sample``.
+
+    Values are parsed as JSON when they parse (numbers, booleans, lists), else kept as strings;
+    the result is rebuilt through `from_dict`, so every config's own validation runs.
+    """
+    data = to_dict(cfg)
+    for item in overrides:
+        path, sep, raw = item.partition("=")
+        if not sep:
+            raise ValueError(f"override {item!r} is not of the form field.path=value")
+        *parents, leaf = path.split(".")
+        node = data
+        for i, key in enumerate(parents):
+            if not isinstance(node.get(key), dict):
+                raise ValueError(f"override {item!r}: {'.'.join(parents[: i + 1])} is not a config section")
+            node = node[key]
+        if leaf not in node:
+            raise ValueError(f"override {item!r}: no field {leaf!r} in {'.'.join(parents) or 'the config'}")
+        try:
+            node[leaf] = json.loads(raw)
+        except json.JSONDecodeError:
+            node[leaf] = raw
+    return from_dict(data)
+
+
 def to_dict(cfg: ExperimentConfig) -> dict[str, Any]:
     """JSON-ready dict; `prior_encoder_name` is added for readers (ignored by `from_dict`)."""
     return {**dataclasses.asdict(cfg), "prior_encoder_name": cfg.prior_encoder_name}

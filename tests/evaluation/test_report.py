@@ -26,10 +26,12 @@ def _results(task: str, method: str, successes: int, n: int, num_agents: int = 2
         "schema": SCHEMA, "task": task, "num_agents": num_agents, "method": method,
         "method_label": labels.get(method, method), "preset": "cpu", "encoder": OFFLINE,
         "checkpoint": f"runs/{method}/{task}", "config": {"horizon": 16}, "commit": "abc1234",
-        "instruction_split": "heldout",
+        "instruction_split": "heldout", "seed_split": "eval",
         "parameters": {"deployment": 2_000_000, "training_only": training_only},
         "episodes": [{"seed": EVAL_SEED_START + i, "instruction": "lift the barrier together",
-                      "success_once": i < successes, "success_at_end": i < successes - 1, "length": 100 + i}
+                      "success_once": i < successes, "success_at_end": i < successes - 1, "length": 100 + i,
+                      "success_original_once": i < successes + 1,
+                      "first_steps": {"both_reached": 10 + i, **({"success": 50 + i} if i < successes else {})}}
                      for i in range(n)],
     }
 
@@ -150,9 +152,53 @@ def test_loader_validates_consistency(tmp_path: Path) -> None:
     data["episodes"][0]["success_at_end"] = True
     with pytest.raises(ResultsFileError, match=r"episodes\[0\]: success_at_end"):
         load_results(_write(tmp_path / "c.json", data))
-    _write(tmp_path / "d" / "x.json", {**_results("LiftBarrier", "dp", 1, 2), "schema": "clsdp.eval/2"})
+    _write(tmp_path / "d" / "x.json", {**_results("LiftBarrier", "dp", 1, 2), "schema": "clsdp.eval/3"})
     with pytest.raises(ResultsFileError, match="unsupported version"):
         load_results_files([tmp_path / "d"])
     other = _write(tmp_path / "e.json", {"lr": 1})
     with pytest.raises(ResultsFileError, match="not a results file"):
         load_results_files([other])
+
+
+def test_version_1_files_load_with_the_new_fields_empty(tmp_path: Path) -> None:
+    data = _results("LiftBarrier", "dp", 1, 2)
+    data["schema"] = "clsdp.eval/1"
+    del data["seed_split"]
+    for episode in data["episodes"]:
+        del episode["success_original_once"], episode["first_steps"]
+    results = load_results(_write(tmp_path / "v1.json", data))
+    assert results.schema == SCHEMA and results.seed_split == "eval"
+    assert all(e.success_original_once is None and e.first_steps == {} for e in results.episodes)
+
+
+def test_first_steps_are_validated(tmp_path: Path) -> None:
+    data = _results("LiftBarrier", "dp", 1, 2)
+    data["episodes"][0]["first_steps"]["success"] = 1000  # past the episode's length
+    with pytest.raises(ResultsFileError, match=r"episodes\[0\]\.first_steps\.success: must be a step"):
+        load_results(_write(tmp_path / "a.json", data))
+    data = _results("LiftBarrier", "dp", 1, 2)
+    del data["episodes"][0]["first_steps"]["success"]
+    with pytest.raises(ResultsFileError, match="success_once disagrees"):
+        load_results(_write(tmp_path / "b.json", data))
+
+
+def test_report_refuses_training_seed_results(tmp_path: Path) -> None:
+    _write(tmp_path / "r" / "a.json", {**_results("LiftBarrier", "dp", 1, 2), "seed_split": "demo"})
+    with pytest.raises(SystemExit):
+        run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    assert not (tmp_path / "out.md").exists()
+
+
+def test_report_has_the_original_check_and_progress(results_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "report"
+    run(["--results", str(results_dir), "--out", str(out)])
+    data = json.loads(out.with_name("report.json").read_text())
+    original = {row["method"]: row["cells"]["LiftBarrier"]["successes"] for row in data["table_ii_original"]}
+    assert original == {"clsdp": 6, "dp": 1}  # success_original_once holds for one episode more
+    progress = {p["method_label"]: {c["name"]: (c["reached"], c["median_first_step"]) for c in p["conditions"]}
+                for p in data["progress"]}
+    assert progress["CLS-DP (ours)"]["success"] == (5, 52.0)  # first steps 50..54
+    assert progress["DP"]["both_reached"] == (10, 14.5)  # first steps 10..19
+    assert "success" not in progress["DP"]
+    md = out.with_name("report.md").read_text()
+    assert "RoboFactory's original success checks" in md and "## Progress" in md

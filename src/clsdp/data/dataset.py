@@ -71,6 +71,16 @@ class _WindowedStoreDataset(Dataset):
     def __len__(self) -> int:
         return len(self.steps)
 
+    @property
+    def episodes(self) -> list[int]:
+        """Store indices of this split's episodes, ascending."""
+        return np.unique(self.step_episode).tolist()
+
+    @property
+    def sample_episode_starts(self) -> np.ndarray:
+        """(S,) store step at which each sample's episode starts (t - start = step within the episode)."""
+        return self._starts[self.step_episode]
+
     def _windows(self, index: int) -> tuple[int, SampleWindows]:
         t, episode = int(self.steps[index]), int(self.step_episode[index])
         start, end = int(self._starts[episode]), int(self.store.episode_ends[episode])

@@ -5,7 +5,11 @@
 
 Seeds are `clsdp.seeds.eval_seeds` (disjoint from every demo seed); instructions are the
 held-out phrasings unless `--instruction-split train`. Writes one results file
-(`clsdp.eval/1`, see `clsdp.evaluation.results`) and optional mp4s next to it.
+(`clsdp.eval/2`, see `clsdp.evaluation.results`) and optional mp4s next to it.
+
+`--seed-split demo` is a labelled diagnostic: it rolls out on the demo seeds 0, 1, ... (the
+scenes the policy was trained on, with the training phrasings unless told otherwise); its
+results file says `"seed_split": "demo"` and `clsdp report` refuses it in its tables.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import dataclasses
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import tyro
 
@@ -21,7 +26,7 @@ from clsdp.envs.registry import task_spec
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.evaluation.rollout import RolloutSettings, evaluate
 from clsdp.evaluation.team_factory import METHOD_LABELS, TeamFactory
-from clsdp.seeds import eval_seeds
+from clsdp.seeds import check_demo_seeds, eval_seeds
 
 
 @dataclass
@@ -36,8 +41,11 @@ class EvalArgs:
     episodes: int = 100
     seed_offset: int = 0
     """Start at the offset-th evaluation seed."""
+    seed_split: Literal["eval", "demo"] = "eval"
+    """`eval`: the held-out evaluation seeds. `demo`: the demo seeds (training scenes), a diagnostic."""
     workers: int = 1
-    instruction_split: str = "heldout"
+    instruction_split: str | None = None
+    """`heldout` or `train` phrasings (default: heldout for eval seeds, train for demo seeds)."""
     sampler: str | None = None
     """ddpm (default: the checkpoint's) or ddim."""
     num_inference_steps: int | None = None
@@ -66,11 +74,15 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     spec = task_spec(args.task)
     factory = TeamFactory(args.checkpoint, args.method, spec.num_agents, args.sampler, args.num_inference_steps)
     info = factory.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
-    seeds = eval_seeds(args.episodes, args.seed_offset)
+    seeds = eval_seeds(args.episodes, args.seed_offset) if args.seed_split == "eval" else \
+        list(range(args.seed_offset, args.seed_offset + args.episodes))
+    if args.seed_split == "demo":
+        check_demo_seeds(args.seed_offset, args.episodes)
+    instruction_split = args.instruction_split or ("heldout" if args.seed_split == "eval" else "train")
     out = args.out or Path("results") / f"{spec.name}_{args.method}.json"
     settings = RolloutSettings(
         task=spec.name, team_factory=factory, camera_hw=(args.camera_height, args.camera_width),
-        instruction_split=args.instruction_split, max_steps=args.max_steps,
+        instruction_split=instruction_split, max_steps=args.max_steps,
         video_dir=out.parent / "videos" if args.video_episodes else None,
         video_seeds=tuple(seeds[i] for i in args.video_episodes),
     )
@@ -79,7 +91,7 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     results = EvalResults(
         task=spec.name, num_agents=spec.num_agents, method=args.method, method_label=METHOD_LABELS.get(args.method, args.method),
         preset=info["preset"], encoder=info["encoder"], checkpoint=str(args.checkpoint), config=config,
-        commit=git_commit(), instruction_split=args.instruction_split,
+        commit=git_commit(), instruction_split=instruction_split, seed_split=args.seed_split,
         parameters=Parameters(deployment=info["deployment_parameters"], training_only=info["training_only_parameters"]),
         episodes=tuple(Episode(**dataclasses.asdict(e)) for e in episodes),
     )
@@ -96,4 +108,7 @@ def run(argv: list[str]) -> None:
     n = len(results.episodes)
     once = sum(e.success_once for e in results.episodes)
     end = sum(e.success_at_end for e in results.episodes)
-    print(f"{results.task} {results.method_label}: success_once {once}/{n}, success_at_end {end}/{n} -> {out}")
+    original = sum(bool(e.success_original_once) for e in results.episodes)
+    label = " [training seeds: diagnostic]" if results.seed_split == "demo" else ""
+    print(f"{results.task} {results.method_label}{label}: success_once {once}/{n}, success_at_end {end}/{n}, "
+          f"RoboFactory original {original}/{n} -> {out}")

@@ -7,15 +7,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from statistics import fmean
+from dataclasses import dataclass
+from statistics import fmean, median
 from typing import Literal
 
 from scipy.stats import norm
 
 from clsdp.evaluation.results import Episode
 
-SuccessKey = Literal["success_once", "success_at_end"]
-SUCCESS_KEYS: tuple[str, ...] = ("success_once", "success_at_end")
+SuccessKey = Literal["success_once", "success_at_end", "success_original_once"]
+SUCCESS_KEYS: tuple[str, ...] = ("success_once", "success_at_end", "success_original_once")
+"""`success_original_once` is RoboFactory's original check (the paper's numbers use it)."""
 
 
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
@@ -46,7 +48,32 @@ def success_rate(episodes: Sequence[Episode], key: SuccessKey = "success_once") 
         raise ValueError(f"key must be one of {SUCCESS_KEYS}, got {key!r}")
     if not episodes:
         raise ValueError("success_rate of no episodes")
-    return sum(getattr(e, key) for e in episodes) / len(episodes)
+    flags = [getattr(e, key) for e in episodes]
+    if any(f is None for f in flags):
+        raise ValueError(f"{key} was not recorded for these episodes (a version-1 results file)")
+    return sum(flags) / len(episodes)
+
+
+@dataclass(frozen=True)
+class ConditionProgress:
+    """How often, and how early, one task condition held over a set of episodes."""
+
+    name: str
+    reached: int
+    """Episodes in which the condition held at some step."""
+    episodes: int
+    median_first_step: float | None
+    """Median over those episodes of the first step it held (None if it never did)."""
+
+
+def condition_progress(episodes: Sequence[Episode]) -> list[ConditionProgress]:
+    """Per condition recorded in `first_steps`, ordered by how early it is typically first met."""
+    names = sorted({name for e in episodes for name in e.first_steps})
+    rows = []
+    for name in names:
+        steps = [e.first_steps[name] for e in episodes if name in e.first_steps]
+        rows.append(ConditionProgress(name, len(steps), len(episodes), float(median(steps)) if steps else None))
+    return sorted(rows, key=lambda r: (-r.reached, r.median_first_step or 0.0, r.name))
 
 
 def parameter_efficiency(success_percents: Sequence[float], parameters: float) -> float:

@@ -1,8 +1,12 @@
 """`clsdp report`: the paper's Table II (success per task) and Table III (parameter efficiency).
 
-Reads results files (schema `clsdp.eval/1`, see `clsdp.evaluation.results`), one per (task,
+Reads results files (schema `clsdp.eval/2` or /1, see `clsdp.evaluation.results`), one per (task,
 method), and writes `<out>.md`, `<out>.json` (the same numbers) and `<out>.png` (success per task
-and method with Wilson 95% error bars), each atomically. The markdown and JSON are a deterministic
+and method with Wilson 95% error bars), each atomically. Where the files record them (version 2),
+the report adds Table II under RoboFactory's original success checks (what the paper's numbers
+use) and a progress table: per task and method, how often and how early each of the task's
+conditions held, so a 0% still says how far the policies got. Results on demo (training) seeds
+are a diagnostic and are refused. The markdown and JSON are a deterministic
 function of the input files, so re-running reproduces a committed table byte for byte.
 
     clsdp report --results runs/eval --out docs/results/report
@@ -24,7 +28,14 @@ import tyro
 
 from clsdp.atomic import atomic_write
 from clsdp.envs.registry import TASK_SPECS
-from clsdp.evaluation.metrics import SuccessKey, parameter_efficiency, success_rate, wilson_interval
+from clsdp.evaluation.metrics import (
+    ConditionProgress,
+    SuccessKey,
+    condition_progress,
+    parameter_efficiency,
+    success_rate,
+    wilson_interval,
+)
 from clsdp.evaluation.results import EvalResults, ResultsFileError, load_results_files
 
 REPORT_SCHEMA = "clsdp.report/1"
@@ -105,6 +116,10 @@ class Report:
     """(file, results), sorted by file."""
     table_ii: tuple[MethodRow, ...]
     table_iii: tuple[EfficiencyRow, ...]
+    table_ii_original: tuple[MethodRow, ...] = ()
+    """Table II under RoboFactory's original checks; empty when a file does not record them."""
+    progress: tuple[tuple[str, str, tuple[ConditionProgress, ...]], ...] = ()
+    """(task, method label, conditions) for the files that record first steps."""
 
 
 def method_order(methods: Iterable[str]) -> list[str]:
@@ -137,10 +152,13 @@ def _efficiency(row: MethodRow, by_task: dict[str, EvalResults], with_training_o
 def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "success_once") -> Report:
     """Group results by (task, method) and compute both tables; raises ReportError."""
     if not loaded:
-        raise ReportError("no results files (schema clsdp.eval/1) found")
+        raise ReportError("no results files (schema clsdp.eval/2) found")
     loaded = sorted(loaded, key=lambda item: item[0].as_posix())
     by_method: dict[str, dict[str, tuple[str, EvalResults]]] = {}
     for path, results in loaded:
+        if results.seed_split != "eval":
+            raise ReportError(f"{path}: evaluated on {results.seed_split} (training) seeds, a diagnostic that "
+                              "does not belong in the tables; evaluate on the evaluation seeds")
         tasks = by_method.setdefault(results.method, {})
         if results.task in tasks:
             raise ReportError(f"{path}: a second result for ({results.task}, {results.method}); "
@@ -150,17 +168,29 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
             raise ReportError(f"{path}: method_label {results.method_label!r} of method {results.method!r} "
                               f"differs from {first.method_label!r} in {label_file}")
         tasks[results.task] = (str(path), results)
-    table_ii, table_iii = [], []
+    table_ii, table_iii, original = [], [], []
+    has_original = key != "success_original_once" and all(
+        e.success_original_once is not None for _, r in loaded for e in r.episodes)
     for method in method_order(by_method):
         entries = by_method[method]
         by_task = {t: r for t, (_, r) in entries.items()}
-        cells = {t: _cell(entries[t][0], entries[t][1], key) for t in TASK_SPECS if t in entries}
-        row = MethodRow(method, next(iter(by_task.values())).method_label, cells)
+        label = next(iter(by_task.values())).method_label
+        row = _method_row(method, label, entries, key)
         table_ii.append(row)
+        if has_original:
+            original.append(_method_row(method, label, entries, "success_original_once"))
         table_iii.append(_efficiency(row, by_task, with_training_only=False))
         if any(r.parameters.training_only for r in by_task.values()):
             table_iii.append(_efficiency(row, by_task, with_training_only=True))
-    return Report(key, tuple((str(p), r) for p, r in loaded), tuple(table_ii), tuple(table_iii))
+    progress = tuple((t, by_method[m][t][1].method_label, tuple(condition_progress(by_method[m][t][1].episodes)))
+                     for t in TASK_SPECS for m in method_order(by_method)
+                     if t in by_method[m] and any(e.first_steps for e in by_method[m][t][1].episodes))
+    return Report(key, tuple((str(p), r) for p, r in loaded), tuple(table_ii), tuple(table_iii), tuple(original),
+                  progress)
+
+
+def _method_row(method: str, label: str, entries: dict[str, tuple[str, EvalResults]], key: SuccessKey) -> MethodRow:
+    return MethodRow(method, label, {t: _cell(entries[t][0], entries[t][1], key) for t in TASK_SPECS if t in entries})
 
 
 def _range(values: Iterable[int]) -> str:
@@ -199,13 +229,14 @@ def _header(report: Report, command: str) -> list[str]:
     return lines
 
 
-def _table_ii(report: Report) -> list[str]:
+def _table_ii(rows: Sequence[MethodRow], title: str = "## Table II: success rate per task (%)",
+              note: str = "") -> list[str]:
     header = ["method"]
     for num_agents, tasks in AGENT_GROUPS.items():
         header += [f"{num_agents} agents: {tasks[0]}", *tasks[1:]]
-    lines = ["## Table II: success rate per task (%)", "",
+    lines = [title, "", *([note, ""] if note else []),
              "| " + " | ".join([*header, "Total"]) + " |", "|" + "---|" * (len(header) + 1)]
-    for row in report.table_ii:
+    for row in rows:
         cells = [f"{c.percent:.1f} [{c.low:.1f}, {c.high:.1f}]" if (c := row.cells.get(t)) else MISSING
                  for t in TASK_SPECS]
         total = f"{row.total:.1f}"
@@ -237,6 +268,19 @@ def _table_iii(report: Report) -> list[str]:
     return lines
 
 
+def _progress(report: Report) -> list[str]:
+    lines = ["## Progress: how far the policies got", "",
+             "Per task and method, each condition the task reports (its success, RoboFactory's original "
+             "check and the sub-conditions): episodes in which it held at some step, and the median first "
+             "step at which it held.", "",
+             "| task | method | condition | episodes | median first step |", "|---|---|---|---|---|"]
+    for task, label, conditions in report.progress:
+        for c in conditions:
+            first = MISSING if c.median_first_step is None else f"{c.median_first_step:.0f}"
+            lines.append(f"| {task} | {label} | {c.name} | {c.reached}/{c.episodes} | {first} |")
+    return lines
+
+
 def _sources(report: Report) -> list[str]:
     lines = ["## Sources", "", "| file | task | method | episodes | split | preset | encoder | commit | checkpoint |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -247,8 +291,15 @@ def _sources(report: Report) -> list[str]:
 
 
 def render_markdown(report: Report, command: str) -> str:
-    """The report as markdown: header, Table II, Table III, sources."""
-    parts = [_header(report, command), _table_ii(report), _table_iii(report), _sources(report)]
+    """The report as markdown: header, Table II (ours, RoboFactory's), Table III, progress, sources."""
+    parts = [_header(report, command), _table_ii(report.table_ii)]
+    if report.table_ii_original:
+        parts.append(_table_ii(report.table_ii_original, "## Table II, RoboFactory's original success checks (%)",
+                               "The paper's numbers use these checks; ours above are stricter (docs/tasks.md)."))
+    parts.append(_table_iii(report))
+    if report.progress:
+        parts.append(_progress(report))
+    parts.append(_sources(report))
     return "\n\n".join("\n".join(p) for p in parts) + "\n"
 
 
@@ -256,26 +307,38 @@ def _r(x: float) -> float:
     return round(x, 4)
 
 
+def _rows_dict(rows: Sequence[MethodRow]) -> list[dict]:
+    return [{"method": row.method, "label": row.label, "total_percent": _r(row.total),
+             "cells": {t: {"successes": c.successes, "episodes": c.episodes, "percent": _r(c.percent),
+                           "wilson95_low": _r(c.low), "wilson95_high": _r(c.high), "file": c.source}
+                       for t, c in row.cells.items()}}
+            for row in rows]
+
+
 def report_dict(report: Report, command: str) -> dict:
-    """The numbers of both tables as JSON-ready data."""
-    return {
+    """The numbers of every table as JSON-ready data (optional sections only when present)."""
+    data = {
         "schema": REPORT_SCHEMA,
         "command": command,
         "key": report.key,
         "sources": [{"file": p, "task": r.task, "method": r.method, "episodes": len(r.episodes),
                      "instruction_split": r.instruction_split, "preset": r.preset, "encoder": r.encoder,
                      "commit": r.commit, "checkpoint": r.checkpoint} for p, r in report.results],
-        "table_ii": [{"method": row.method, "label": row.label, "total_percent": _r(row.total),
-                      "cells": {t: {"successes": c.successes, "episodes": c.episodes, "percent": _r(c.percent),
-                                    "wilson95_low": _r(c.low), "wilson95_high": _r(c.high), "file": c.source}
-                                for t, c in row.cells.items()}}
-                     for row in report.table_ii],
+        "table_ii": _rows_dict(report.table_ii),
         "table_iii": [{"method": row.method, "label": _row_label(row), "with_training_only": row.with_training_only,
                        "groups": {str(n): {"tasks": list(g.tasks), "success_percent": _r(g.success),
                                            "parameters": _r(g.parameters), "percent_per_million": _r(g.efficiency)}
                                   for n, g in row.groups.items()}}
                       for row in report.table_iii],
     }
+    if report.table_ii_original:
+        data["table_ii_original"] = _rows_dict(report.table_ii_original)
+    if report.progress:
+        data["progress"] = [{"task": t, "method_label": label,
+                             "conditions": [{"name": c.name, "reached": c.reached, "episodes": c.episodes,
+                                             "median_first_step": c.median_first_step} for c in conditions]}
+                            for t, label, conditions in report.progress]
+    return data
 
 
 def render_plot(report: Report) -> bytes:

@@ -1,8 +1,13 @@
-"""The results file: one JSON per evaluation run of one method on one task (schema `clsdp.eval/1`).
+"""The results file: one JSON per evaluation run of one method on one task (schema `clsdp.eval/2`).
 
 Evaluation writes it with `save_results`; `clsdp report` reads it back with `load_results` /
 `load_results_files`, which validate every field and raise `ResultsFileError` naming the file and
 the bad field. Only the episodes are stored; rates and intervals are derived by the readers.
+
+Version 2 adds, per episode, RoboFactory's original success check (`success_original_once`) and
+the first step at which each of the task's conditions held (`first_steps`), and, per file, the
+seed split (`eval`, or `demo` for the labelled training-seed diagnostic). Version-1 files still
+load: their episodes have `success_original_once = None` and no `first_steps`.
 """
 
 from __future__ import annotations
@@ -16,8 +21,11 @@ from typing import Any
 from clsdp.atomic import atomic_write
 from clsdp.envs.registry import TASK_SPECS
 
-SCHEMA = "clsdp.eval/1"
+SCHEMA = "clsdp.eval/2"
+SCHEMA_V1 = "clsdp.eval/1"
 _SCHEMA_FAMILY = "clsdp.eval/"
+SEED_SPLITS = ("eval", "demo")
+"""`eval`: the held-out evaluation seeds; `demo`: seeds the demos were recorded on (diagnostic only)."""
 
 
 class ResultsFileError(ValueError):
@@ -36,6 +44,11 @@ class Episode:
     """Success at the last step."""
     length: int
     """Steps taken (>= 1)."""
+    success_original_once: bool | None = None
+    """RoboFactory's original success check at any step (None in version-1 files)."""
+    first_steps: dict[str, int] = field(default_factory=dict)
+    """Condition name (the task's `evaluate()` keys: success, sub-conditions) -> first control step
+    (1-based) at which it held; conditions that never held are absent."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +82,8 @@ class EvalResults:
     instruction_split: str
     parameters: Parameters
     episodes: tuple[Episode, ...]
+    seed_split: str = "eval"
+    """One of SEED_SPLITS; reports refuse `demo` (training-seed) results in their tables."""
     schema: str = field(default=SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
@@ -92,16 +107,20 @@ class _FieldError(ValueError):
 _TOP_TYPES: dict[str, type] = {
     "schema": str, "task": str, "num_agents": int, "method": str, "method_label": str, "preset": str,
     "encoder": str, "checkpoint": str, "config": dict, "commit": str, "instruction_split": str,
-    "parameters": dict, "episodes": list,
+    "parameters": dict, "episodes": list, "seed_split": str,
 }
 _EPISODE_TYPES: dict[str, type] = {
     "seed": int, "instruction": str, "success_once": bool, "success_at_end": bool, "length": int,
+    "success_original_once": bool, "first_steps": dict,
 }
+_V1_ONLY_MISSING = {"top": ("seed_split",), "episode": ("success_original_once", "first_steps")}
+"""Fields a version-1 file lacks (they take their defaults)."""
 _PARAMETER_TYPES: dict[str, type] = {"deployment": int, "training_only": int}
 
 
-def _checked(data: Any, types: dict[str, type], where: str) -> dict[str, Any]:
-    """Check that `data` is an object with exactly the keys of `types`, each of its type."""
+def _checked(data: Any, types: dict[str, type], where: str, absent: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Check that `data` is an object with exactly the keys of `types` (less `absent`), each of its type."""
+    types = {k: v for k, v in types.items() if k not in absent}
     prefix = f"{where}: " if where else ""
     if not isinstance(data, dict):
         raise _FieldError(f"{where or 'file'}: expected an object, got {type(data).__name__}")
@@ -120,19 +139,27 @@ def _checked(data: Any, types: dict[str, type], where: str) -> dict[str, Any]:
     return data
 
 
-def _parse_episode(data: Any, where: str) -> Episode:
-    episode = Episode(**_checked(data, _EPISODE_TYPES, where))
+def _parse_episode(data: Any, where: str, v1: bool) -> Episode:
+    episode = Episode(**_checked(data, _EPISODE_TYPES, where, _V1_ONLY_MISSING["episode"] if v1 else ()))
     if episode.length < 1:
         raise _FieldError(f"{where}.length: must be >= 1, got {episode.length}")
     if episode.success_at_end and not episode.success_once:
         raise _FieldError(f"{where}: success_at_end is true but success_once is false")
+    for name, step in episode.first_steps.items():
+        if not isinstance(step, int) or isinstance(step, bool) or not 1 <= step <= episode.length:
+            raise _FieldError(f"{where}.first_steps.{name}: must be a step in 1..{episode.length}, got {step!r}")
+    if episode.success_once != ("success" in episode.first_steps) and not v1:
+        raise _FieldError(f"{where}: success_once disagrees with first_steps.success")
     return episode
 
 
 def _parse_results(data: Any) -> EvalResults:
-    top = _checked(data, _TOP_TYPES, "")
-    if top["schema"] != SCHEMA:
+    v1 = isinstance(data, dict) and data.get("schema") == SCHEMA_V1
+    top = _checked(data, _TOP_TYPES, "", _V1_ONLY_MISSING["top"] if v1 else ())
+    if top["schema"] not in (SCHEMA, SCHEMA_V1):
         raise _FieldError(f"schema: expected {SCHEMA!r}, got {top['schema']!r}")
+    if top.get("seed_split", "eval") not in SEED_SPLITS:
+        raise _FieldError(f"seed_split: expected one of {SEED_SPLITS}, got {top['seed_split']!r}")
     spec = TASK_SPECS.get(top["task"])
     if spec is None:
         raise _FieldError(f"task: unknown task {top['task']!r}; choose one of: {', '.join(TASK_SPECS)}")
@@ -143,12 +170,13 @@ def _parse_results(data: Any) -> EvalResults:
         raise _FieldError(f"parameters: need deployment > 0 and training_only >= 0, got {parameters}")
     if not top["episodes"]:
         raise _FieldError("episodes: empty")
-    episodes = tuple(_parse_episode(e, f"episodes[{i}]") for i, e in enumerate(top["episodes"]))
+    episodes = tuple(_parse_episode(e, f"episodes[{i}]", v1) for i, e in enumerate(top["episodes"]))
     seeds = [e.seed for e in episodes]
     if len(set(seeds)) != len(seeds):
         duplicate = next(s for s in seeds if seeds.count(s) > 1)
         raise _FieldError(f"episodes: seed {duplicate} appears more than once")
-    return EvalResults(**{**top, "parameters": parameters, "episodes": episodes})
+    # a version-1 file is upgraded in memory: the missing fields take their defaults
+    return EvalResults(**{**top, "parameters": parameters, "episodes": episodes, "schema": SCHEMA})
 
 
 def _read_json(path: Path) -> Any:
@@ -164,17 +192,17 @@ def load_results(path: Path) -> EvalResults:
 
 
 def _is_results_data(data: Any, path: Path) -> bool:
-    """True for a `clsdp.eval/1` object; raises for another version of the schema."""
+    """True for a `clsdp.eval/2` (or /1) object; raises for another version of the schema."""
     schema = data.get("schema") if isinstance(data, dict) else None
-    if isinstance(schema, str) and schema.startswith(_SCHEMA_FAMILY) and schema != SCHEMA:
+    if isinstance(schema, str) and schema.startswith(_SCHEMA_FAMILY) and schema not in (SCHEMA, SCHEMA_V1):
         raise ResultsFileError(f"{path}: schema: unsupported version {schema!r}, expected {SCHEMA!r}")
-    return schema == SCHEMA
+    return schema in (SCHEMA, SCHEMA_V1)
 
 
 def load_results_files(paths: Iterable[Path]) -> list[tuple[Path, EvalResults]]:
     """Load results from files and directories, sorted by path.
 
-    A directory is searched recursively for `*.json`; JSON files without `"schema": "clsdp.eval/1"`
+    A directory is searched recursively for `*.json`; JSON files without `"schema": "clsdp.eval/2"` (or /1)
     are skipped there. A file named directly must be a results file. Raises ResultsFileError.
     """
     found: dict[Path, Any] = {}

@@ -4,7 +4,9 @@ Each episode: reset with its seed, reset the team, then at every control step th
 (a policy re-plans once its executed actions run out) and success is checked. `success_once`
 is success at any step (RoboFactory's metric); an episode ends at the task's max_episode_steps
 or `hold_after_success` steps after the first success, and `success_at_end` is success at that
-last step. Diffusion noise comes from one generator per agent seeded by (seed, agent), and each
+last step. Every boolean condition the task's `evaluate()` reports (success, RoboFactory's
+`success_original`, sub-conditions such as grasped or lifted) is tracked: `first_steps` holds the
+first step at which each held, so a failed episode still says how far the team got. Diffusion noise comes from one generator per agent seeded by (seed, agent), and each
 worker runs one thread, so results depend only on the seeds, not on the worker count.
 """
 
@@ -50,6 +52,8 @@ class EpisodeResult:
     success_once: bool
     success_at_end: bool
     length: int
+    success_original_once: bool
+    first_steps: dict[str, int]
 
 
 _WORKER: dict = {}
@@ -80,21 +84,29 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
     record = settings.video_dir is not None and seed in settings.video_seeds
     cameras = camera_uids(team.num_agents)
     frames = [_tile(obs, cameras)] if record else []
-    success_once, first_success, success, steps = False, None, False, 0
+    first_steps: dict[str, int] = {}
+    success, steps = False, 0
     while steps < limit:
         obs, _, _, _, info = env.step(team.act(env, obs, generators))
         steps += 1
         success = bool(info["success"][0])
         if record:
             frames.append(_tile(obs, cameras))
-        if success and first_success is None:
-            first_success = steps
-        success_once |= success
-        if first_success is not None and steps - first_success >= settings.hold_after_success:
+        for name, held in condition_flags(info).items():
+            if held:
+                first_steps.setdefault(name, steps)
+        if "success" in first_steps and steps - first_steps["success"] >= settings.hold_after_success:
             break
     if record:
         _write_video(settings.video_dir / f"{task_spec(settings.task).name}_seed{seed}.mp4", frames)
-    return EpisodeResult(seed, env.unwrapped.instructions[0], success_once, success, steps)
+    return EpisodeResult(seed, env.unwrapped.instructions[0], "success" in first_steps, success, steps,
+                         "success_original" in first_steps, first_steps)
+
+
+def condition_flags(info: dict) -> dict[str, bool]:
+    """The task's boolean conditions of env 0 from a step's info (ManiSkill puts `evaluate()` there)."""
+    return {k: bool(v[0]) for k, v in info.items()
+            if isinstance(v, torch.Tensor) and v.dtype == torch.bool and v.ndim == 1 and k != "fail"}
 
 
 def _tile(obs: dict, cameras: list[str]) -> np.ndarray:

@@ -22,7 +22,7 @@ from clsdp.constants import ACTION, ACTION_IS_PAD, INSTRUCTION, OBS_IMAGE, OBS_S
 from clsdp.data.normalizer import Normalizer
 from clsdp.models.contextualizer import ContextualizerPrior
 from clsdp.models.dims import TaskDims
-from clsdp.models.encoders import ImageFeatureEncoder, ResNetConfig
+from clsdp.models.encoders import ImageFeatureEncoder, ImageHeadConfig, ResNetConfig
 from clsdp.models.unet import ConditionalUnet1D, UNetConfig
 
 
@@ -106,6 +106,8 @@ class ActionExpertConfig:
 
     dims: TaskDims = field(default_factory=TaskDims)
     image_encoder: ResNetConfig = field(default_factory=ResNetConfig)
+    image_head: ImageHeadConfig = field(default_factory=ImageHeadConfig)
+    """Pooling of the image feature map and training-time image augmentation."""
     image_feature_dim: int = 768
     """Per-frame image feature after the ResNet's MLP."""
     unet: UNetConfig = field(default_factory=UNetConfig)
@@ -135,7 +137,7 @@ class ActionExpert(nn.Module):
         super().__init__()
         self.config = cfg
         self.normalizer = normalizer
-        self.image_encoder = ImageFeatureEncoder(cfg.image_encoder, cfg.image_feature_dim)
+        self.image_encoder = ImageFeatureEncoder(cfg.image_encoder, cfg.image_feature_dim, cfg.image_head)
         ctx_dim = cfg.unet.down_dims[0] if cfg.use_latent else None
         self.latent_to_tokens = nn.Linear(cfg.latent_dim, cfg.unet.latent_tokens * ctx_dim) if ctx_dim else None
         self.unet = ConditionalUnet1D(cfg.unet, cfg.dims.action_dim, cfg.global_cond_dim, ctx_dim)

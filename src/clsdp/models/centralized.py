@@ -73,7 +73,7 @@ class CentralizedDP(nn.Module):
         self.normalizer = normalizer
         n = cfg.dims.num_agents
         self.image_encoders = nn.ModuleList(
-            ImageFeatureEncoder(cfg.image_encoder, cfg.image_feature_dim) for _ in range(n)
+            ImageFeatureEncoder(cfg.image_encoder, cfg.image_feature_dim, cfg.image_head) for _ in range(n)
         )
         self.joint_action_dim = n * cfg.dims.action_dim
         self.unet = ConditionalUnet1D(cfg.unet, self.joint_action_dim, joint_global_cond_dim(cfg), None)

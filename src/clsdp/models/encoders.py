@@ -2,8 +2,9 @@
 
 * `ResNet18GN` is written here because torchvision is not usable; BatchNorm is replaced by
   GroupNorm (as in diffusion_policy / lerobot) so that EMA and small batches behave.
-* `ImageFeatureEncoder` = ResNet-18-GN + global average pool + small MLP: the policy's per-frame
-  image feature (paper standard).
+* `ImageFeatureEncoder` = ResNet-18-GN + a pooling head (global average pool, or robomimic's
+  spatial-softmax keypoints) + small MLP: the policy's per-frame image feature. In training mode
+  it can randomly shift its input (pad and crop back, DrQ-style), a no-op at evaluation.
 * The contextualizer prior reads image and text *tokens*. `paper` uses frozen SigLIP
   (`SiglipVisionModel` / `SiglipTextModel` from a local path or id). Nothing can be downloaded
   here, so the `cpu` preset pairs a frozen offline MiniLM-L6 text encoder (package
@@ -38,18 +39,28 @@ class ResNetConfig:
     """Channels of the first stage; stages have width * (1, 2, 4, 8). 64 is the standard ResNet-18."""
     stem_pool: bool = True
     """Max-pool after the stem (standard). Off for small images, so that 64 px still gives 4x4 cells."""
+    num_stages: int = 4
+    """Residual stages kept (4 = the full ResNet-18). 3 keeps an 8x8 map at 64 px without stem pool."""
 
     def __post_init__(self) -> None:
         if self.width < 16 or self.width % 16:
             raise ValueError(f"ResNetConfig.width must be a multiple of 16 (GroupNorm groups), got {self.width}")
+        if not 1 <= self.num_stages <= 4:
+            raise ValueError(f"ResNetConfig.num_stages must be in 1..4, got {self.num_stages}")
 
     @property
     def out_channels(self) -> int:
-        return self.width * 8
+        return self.width * 2 ** (self.num_stages - 1)
+
+    @property
+    def stride(self) -> int:
+        """Input pixels per feature-map cell."""
+        return 2 ** (self.num_stages + (2 if self.stem_pool else 1) - 1)
 
     @property
     def name(self) -> str:
-        return "resnet18gn" if self.width == 64 else f"resnet18gn-w{self.width}"
+        base = "resnet18gn" if self.width == 64 else f"resnet18gn-w{self.width}"
+        return base if self.num_stages == 4 else f"{base}-s{self.num_stages}"
 
 
 @dataclass
@@ -117,7 +128,7 @@ class _BasicBlock(nn.Module):
 
 
 class ResNet18GN(nn.Module):
-    """(B, 3, h, w) in [0, 1] -> feature map (B, 8*width, h/s, w/s), s = 32 (16 without stem pool)."""
+    """(B, 3, h, w) in [0, 1] -> feature map (B, `out_channels`, h/s, w/s), s = `ResNetConfig.stride`."""
 
     def __init__(self, cfg: ResNetConfig) -> None:
         super().__init__()
@@ -127,7 +138,7 @@ class ResNet18GN(nn.Module):
             stem.append(nn.MaxPool2d(3, 2, 1))
         self.stem = nn.Sequential(*stem)
         stages, c_in = [], w
-        for i, c_out in enumerate((w, 2 * w, 4 * w, 8 * w)):
+        for i, c_out in enumerate((w, 2 * w, 4 * w, 8 * w)[: cfg.num_stages]):
             stride = 1 if i == 0 else 2
             stages.append(nn.Sequential(_BasicBlock(c_in, c_out, stride), _BasicBlock(c_out, c_out, 1)))
             c_in = c_out
@@ -139,17 +150,70 @@ class ResNet18GN(nn.Module):
         return self.stages(self.stem((images - self.mean) / self.std))
 
 
+@dataclass
+class ImageHeadConfig:
+    """How the policy turns a feature map into one vector, and its training-time augmentation."""
+
+    pool: Literal["avg", "spatial_softmax"] = "avg"
+    """`avg`: global average pool. `spatial_softmax`: per-keypoint expected (x, y) over the map
+    (robomimic / diffusion_policy), which keeps *where* things are."""
+    num_keypoints: int = 32
+    """Keypoints of `spatial_softmax` (output 2 * num_keypoints before the MLP)."""
+    random_shift: int = 0
+    """Training only: pad by this many pixels (edge replicate) and crop back at a random offset."""
+
+    def __post_init__(self) -> None:
+        if self.num_keypoints <= 0 or self.random_shift < 0:
+            raise ValueError("ImageHeadConfig: num_keypoints must be > 0 and random_shift >= 0")
+
+
+class SpatialSoftmax(nn.Module):
+    """(B, C, h, w) -> (B, 2K): a 1x1 conv to K maps, softmax over positions, expected (x, y) in [-1, 1]."""
+
+    def __init__(self, channels: int, keypoints: int) -> None:
+        super().__init__()
+        self.keypoints = nn.Conv2d(channels, keypoints, 1)
+
+    def forward(self, fmap: torch.Tensor) -> torch.Tensor:
+        b, _, h, w = fmap.shape
+        attn = self.keypoints(fmap).flatten(2).softmax(dim=-1)  # (B, K, h*w)
+        ys, xs = torch.meshgrid(torch.linspace(-1, 1, h, device=fmap.device), torch.linspace(-1, 1, w, device=fmap.device),
+                                indexing="ij")
+        grid = torch.stack([xs.flatten(), ys.flatten()], dim=-1).to(fmap.dtype)  # (h*w, 2)
+        return (attn @ grid).flatten(1)  # (B, 2K)
+
+
+def random_shift(images: torch.Tensor, pad: int) -> torch.Tensor:
+    """(B, 3, h, w) -> same shape, each image shifted by up to `pad` pixels (edge replicate)."""
+    b, _, h, w = images.shape
+    padded = F.pad(images, (pad, pad, pad, pad), mode="replicate")
+    dx, dy = torch.randint(0, 2 * pad + 1, (2, b), device=images.device)
+    rows = (dy[:, None] + torch.arange(h, device=images.device)[None])[:, None, :, None]  # (B, 1, h, 1)
+    cols = (dx[:, None] + torch.arange(w, device=images.device)[None])[:, None, None, :]  # (B, 1, 1, w)
+    batch = torch.arange(b, device=images.device)[:, None, None, None]
+    channel = torch.arange(images.shape[1], device=images.device)[None, :, None, None]
+    return padded[batch, channel, rows, cols]
+
+
 class ImageFeatureEncoder(nn.Module):
     """Policy image encoder: (B, 3, h, w) in [0, 1] -> (B, feature_dim)."""
 
-    def __init__(self, cfg: ResNetConfig, feature_dim: int) -> None:
+    def __init__(self, cfg: ResNetConfig, feature_dim: int, head: ImageHeadConfig | None = None) -> None:
         super().__init__()
+        self.head_config = head or ImageHeadConfig()
         self.backbone = ResNet18GN(cfg)
         c = cfg.out_channels
+        if self.head_config.pool == "spatial_softmax":
+            self.pool: nn.Module = SpatialSoftmax(c, self.head_config.num_keypoints)
+            c = 2 * self.head_config.num_keypoints
+        else:
+            self.pool = nn.AdaptiveAvgPool2d(1)
         self.mlp = nn.Sequential(nn.Linear(c, feature_dim), nn.ReLU(), nn.Linear(feature_dim, feature_dim))
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
-        pooled = self.backbone(images).mean(dim=(-2, -1))  # (B, C)
+        if self.training and self.head_config.random_shift:
+            images = random_shift(images, self.head_config.random_shift)
+        pooled = self.pool(self.backbone(images)).flatten(1)  # (B, C) or (B, 2K)
         return self.mlp(pooled)
 
 

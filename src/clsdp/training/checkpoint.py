@@ -24,6 +24,7 @@ import random
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -261,3 +262,40 @@ def training_only_parameters(run_dir: Path, method: str, num_agents: int) -> int
             modules = (KinematicsEncoder(cfg.contextualizer), KinematicsDecoder(cfg.contextualizer))
         total += sum(p.numel() for m in modules for p in m.parameters())
     return total
+
+
+def run_policies_with_datasets(run_root: Path, dataset: Path) -> Iterator[tuple[str, nn.Module, Any, dict[str, Any]]]:
+    """Every deployed policy of a run root with the train / val windows it reads, for diagnostics.
+
+    Yields (name, model in eval mode, TaskDims, {"train": ds, "val": ds}); `joint` for a
+    centralized run, `agent<i>` otherwise. A split the dataset lacks is left out.
+    """
+    from clsdp.data.dataset import JointWindowedDataset, WindowedAgentDataset
+
+    joint = latest_checkpoint(Path(run_root) / JOINT_RUN / POLICY_STAGE)
+    if joint is not None:
+        model, dims = load_centralized(joint), read_checkpoint_config(joint)[0].dims
+        make = lambda split: JointWindowedDataset(dataset, dims.history, dims.horizon, dims.image_size, split)  # noqa: E731
+        yield JOINT_RUN, model, dims, _splits(make)
+        return
+    agents = sorted(Path(run_root).glob(f"agent*/{POLICY_STAGE}"))
+    if not agents:
+        raise FileNotFoundError(f"no policy checkpoints under {run_root} (expected agent<i>/ or joint/)")
+    for run_dir in agents:
+        ckpt = latest_checkpoint(run_dir)
+        if ckpt is None:
+            raise FileNotFoundError(f"no checkpoint under {run_dir}")
+        model, dims = load_agent(ckpt), read_checkpoint_config(ckpt)[0].dims
+        i = int(run_dir.parent.name.removeprefix("agent"))
+        make = lambda split, i=i: WindowedAgentDataset(dataset, i, dims.history, dims.horizon, dims.image_size, split)  # noqa: E731
+        yield run_dir.parent.name, model, dims, _splits(make)
+
+
+def _splits(make: Any) -> dict[str, Any]:
+    splits = {}
+    for split in ("train", "val"):
+        try:
+            splits[split] = make(split)
+        except ValueError:
+            pass
+    return splits

@@ -30,11 +30,12 @@ import tyro
 from accelerate import Accelerator
 from torch.utils.data import Dataset
 
-from clsdp.config import PRESETS, ExperimentConfig, apply_method, is_centralized
+from clsdp.config import PRESETS, ExperimentConfig, apply_method, apply_overrides, is_centralized
 from clsdp.training.checkpoint import check_compatible, latest_checkpoint, policy_run_dir, read_checkpoint_config
 from clsdp.training.data import dataset_num_agents, make_dataset, make_joint_dataset
 from clsdp.training.loop import Stage, make_accelerator, train
 from clsdp.training.stages import build_stage
+from clsdp.training.validation import ValidationData, make_evaluator
 
 
 @dataclass
@@ -64,6 +65,8 @@ class TrainArgs:
     lr: float | None = None
     warmup_steps: int | None = None
     checkpoint_every: int | None = None
+    eval_every: int | None = None
+    """Validation loss + open-loop error every this many steps (0 = off; needs validation episodes)."""
     log_every: int | None = None
     seed: int | None = None
     num_workers: int | None = None
@@ -71,9 +74,13 @@ class TrainArgs:
     """Continue from the latest checkpoint of the run (same step, lr, beta, RNG, batch order)."""
     contextualizer_run: Path | None = None
     """Run root holding the stage-1 checkpoints (default: --out)."""
+    override: tuple[str, ...] = ()
+    """Preset fields to change, as dotted paths: `--override action_expert.diffusion.prediction_type=sample
+    stage2.ema.power=0.75`. Recorded in every checkpoint's config.json like the rest of the config."""
 
 
-_TRAIN_OVERRIDES = ("steps", "epochs", "batch_size", "lr", "warmup_steps", "checkpoint_every", "log_every", "seed", "num_workers")
+_TRAIN_OVERRIDES = ("steps", "epochs", "batch_size", "lr", "warmup_steps", "checkpoint_every", "eval_every", "log_every",
+                    "seed", "num_workers")
 
 
 def experiment_config(args: TrainArgs, num_agents: int) -> ExperimentConfig:
@@ -82,6 +89,8 @@ def experiment_config(args: TrainArgs, num_agents: int) -> ExperimentConfig:
     if args.pretrained_path:
         enc = dataclasses.replace(cfg.contextualizer.prior_encoders, pretrained_path=args.pretrained_path)
         cfg = dataclasses.replace(cfg, contextualizer=dataclasses.replace(cfg.contextualizer, prior_encoders=enc))
+    if args.override:
+        cfg = apply_overrides(cfg, list(args.override))
     field = "stage1" if args.stage == "contextualizer" else "stage2"
     changes = {k: getattr(args, k) for k in _TRAIN_OVERRIDES if getattr(args, k) is not None}
     return dataclasses.replace(cfg, **{field: dataclasses.replace(getattr(cfg, field), **changes)})
@@ -105,6 +114,26 @@ def _check_resume(args: TrainArgs, run_dir: Path, cfg: ExperimentConfig) -> None
             raise SystemExit(f"--resume: {last} is a {found.method!r} run, not {cfg.method!r}")
 
 
+def _with_validation(stage: Stage, args: TrainArgs, cfg: ExperimentConfig, train_ds: Dataset,
+                     val_ds: Dataset | None) -> Stage:
+    """Attach the validation loss (+ open-loop error for policies) when the run asks for it."""
+    train_cfg = cfg.stage1 if args.stage == "contextualizer" else cfg.stage2
+    if not train_cfg.eval_every:
+        return stage
+    train_episodes = train_ds if hasattr(train_ds, "episodes") else None  # synthetic data has no episodes
+    data = ValidationData(val=val_ds, train=train_episodes, batch_size=min(32, train_cfg.batch_size))
+    dims = None if args.stage == "contextualizer" else cfg.dims
+    return dataclasses.replace(stage, evaluate=make_evaluator(data, stage.loss_kwargs, dims))
+
+
+def _val_split(make, *fixed) -> Dataset | None:
+    """The dataset's validation split, or None when it has none (or is synthetic)."""
+    try:
+        return make(*fixed, split="val")[0]
+    except ValueError:
+        return None
+
+
 def _train_and_summarize(args: TrainArgs, stage: Stage, dataset: Dataset, run_dir: Path, cfg: ExperimentConfig,
                          acc: Accelerator, agent: int | None) -> dict:
     summary = {"agent": "joint" if agent is None else agent, "method": cfg.method, "stage": args.stage,
@@ -117,16 +146,21 @@ def _train_and_summarize(args: TrainArgs, stage: Stage, dataset: Dataset, run_di
 def train_joint(args: TrainArgs, num_agents: int, acc: Accelerator) -> dict:
     """Train the one centralized policy (`dp`, `large_dp`) on the joint windows of all agents."""
     cfg = experiment_config(args, num_agents)
-    dataset, normalizer = make_joint_dataset(None if args.synthetic else args.dataset, cfg.dims, args.synthetic_samples)
+    source = None if args.synthetic else args.dataset
+    dataset, normalizer = make_joint_dataset(source, cfg.dims, args.synthetic_samples)
+    val = None if source is None else _val_split(make_joint_dataset, source, cfg.dims)
     run_dir = policy_run_dir(args.out, cfg.method)
     _check_resume(args, run_dir, cfg)
-    return _train_and_summarize(args, build_stage(args.stage, cfg, normalizer, None), dataset, run_dir, cfg, acc, None)
+    stage = _with_validation(build_stage(args.stage, cfg, normalizer, None), args, cfg, dataset, val)
+    return _train_and_summarize(args, stage, dataset, run_dir, cfg, acc, None)
 
 
 def train_agent(args: TrainArgs, agent: int, num_agents: int, acc: Accelerator) -> dict:
     """Train `args.stage` for one agent; returns the run summary (also written to summary.json)."""
     cfg = experiment_config(args, num_agents)
-    dataset, normalizer = make_dataset(None if args.synthetic else args.dataset, agent, cfg.dims, args.synthetic_samples)
+    source = None if args.synthetic else args.dataset
+    dataset, normalizer = make_dataset(source, agent, cfg.dims, args.synthetic_samples)
+    val = None if source is None else _val_split(make_dataset, source, agent, cfg.dims)
     run_dir = args.out / f"agent{agent}" / args.stage
     _check_resume(args, run_dir, cfg)
     ctx_ckpt = None
@@ -135,7 +169,8 @@ def train_agent(args: TrainArgs, agent: int, num_agents: int, acc: Accelerator) 
         ctx_ckpt = latest_checkpoint(ctx_run)
         if ctx_ckpt is None:
             raise SystemExit(f"clsdp train action-expert: no contextualizer checkpoint under {ctx_run}; train stage 1 first")
-    return _train_and_summarize(args, build_stage(args.stage, cfg, normalizer, ctx_ckpt), dataset, run_dir, cfg, acc, agent)
+    stage = _with_validation(build_stage(args.stage, cfg, normalizer, ctx_ckpt), args, cfg, dataset, val)
+    return _train_and_summarize(args, stage, dataset, run_dir, cfg, acc, agent)
 
 
 def run(argv: list[str]) -> None:

@@ -36,6 +36,8 @@ class TrainConfig:
     grad_clip_norm: float = 10.0
     log_every: int = 10
     checkpoint_every: int = 500
+    eval_every: int = 0
+    """Validation loss and open-loop error every this many steps (0 = never); see `validation.py`."""
     seed: int = 0
     num_workers: int = 0
     ema: EMAConfig = field(default_factory=EMAConfig)

@@ -21,9 +21,9 @@ from clsdp.training.synthetic import SyntheticAgentDataset, SyntheticJointDatase
 
 
 def make_dataset(
-    path: Path | None, agent_index: int, dims: TaskDims, synthetic_samples: int = 0
+    path: Path | None, agent_index: int, dims: TaskDims, synthetic_samples: int = 0, split: str = "train"
 ) -> tuple[Dataset, Normalizer]:
-    """Agent `agent_index`'s training windows and the normalizer `clsdp data build` fitted for it.
+    """Agent `agent_index`'s windows of `split` and the normalizer `clsdp data build` fitted for it.
 
     `path=None` builds `SyntheticAgentDataset(synthetic_samples)` with `dims` instead.
     """
@@ -33,11 +33,13 @@ def make_dataset(
     from clsdp.data.dataset import WindowedAgentDataset
     from clsdp.data.store import normalizer_path
 
-    ds = WindowedAgentDataset(path, agent_index, dims.history, dims.horizon, dims.image_size)
+    ds = WindowedAgentDataset(path, agent_index, dims.history, dims.horizon, dims.image_size, split=split)
     return ds, Normalizer.load(normalizer_path(Path(path), agent_uid(agent_index)))
 
 
-def make_joint_dataset(path: Path | None, dims: TaskDims, synthetic_samples: int = 0) -> tuple[Dataset, Normalizer]:
+def make_joint_dataset(
+    path: Path | None, dims: TaskDims, synthetic_samples: int = 0, split: str = "train"
+) -> tuple[Dataset, Normalizer]:
     """All agents' windows with the joint action, for the centralized DP baselines, and the joint
     normalizer `clsdp data build` wrote (`normalizer/joint.safetensors`); `path=None` is synthetic."""
     if path is None:
@@ -46,7 +48,7 @@ def make_joint_dataset(path: Path | None, dims: TaskDims, synthetic_samples: int
     from clsdp.data.dataset import JointWindowedDataset
     from clsdp.data.store import JOINT_NORMALIZER, normalizer_path
 
-    ds = JointWindowedDataset(path, dims.history, dims.horizon, dims.image_size)
+    ds = JointWindowedDataset(path, dims.history, dims.horizon, dims.image_size, split=split)
     return ds, Normalizer.load(normalizer_path(Path(path), JOINT_NORMALIZER))
 
 

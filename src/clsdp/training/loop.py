@@ -37,6 +37,7 @@ from clsdp.training.checkpoint import (
 from clsdp.training.config import TrainConfig
 from clsdp.training.data import EpochBatchSampler
 from clsdp.training.ema import EMA, ema_weights
+from clsdp.training.validation import Evaluator
 
 METRICS_FILE = "metrics.jsonl"
 
@@ -52,6 +53,8 @@ class Stage:
     """(step, total_steps) -> keyword arguments of the model's forward, e.g. the KL beta."""
     extra_config: dict[str, Any] = field(default_factory=dict)
     """Additional entries for the checkpoint's config.json (e.g. the stage-1 checkpoint used)."""
+    evaluate: Evaluator | None = None
+    """Run on the EMA weights every `train.eval_every` steps (validation loss, open-loop error)."""
 
 
 def make_accelerator() -> Accelerator:
@@ -153,6 +156,19 @@ def _save(acc: Accelerator, run_dir: Path, model: nn.Module, ema: EMA, opt: Any,
     return save_checkpoint(acc, run_dir, model, ema_state, state, config, {"stage": stage.name, **stage.extra_config})
 
 
+def _log_evaluation(acc: Accelerator, model: nn.Module, ema: EMA, stage: Stage, step: int, total: int,
+                    logger: _Logger) -> None:
+    """The stage's evaluator on the EMA weights, by the main process (the others wait)."""
+    if acc.is_main_process:
+        t0 = time.perf_counter()
+        with ema_weights(model, ema):
+            scalars = stage.evaluate(model, step, total)
+        logger.log(step, {**scalars, "eval_seconds": time.perf_counter() - t0})
+        summary = {k: round(v, 4) for k, v in scalars.items() if k.endswith(("arm_median", "val/loss"))}
+        tqdm.write(f"step {step}: {summary}")
+    acc.wait_for_everyone()
+
+
 def train(stage: Stage, dataset: Dataset, run_dir: Path, config: ExperimentConfig, resume: bool = False,
           accelerator: Accelerator | None = None) -> dict[str, Any]:
     """Run `stage` to its total step count; returns the last logged scalars plus run info."""
@@ -183,6 +199,8 @@ def train(stage: Stage, dataset: Dataset, run_dir: Path, config: ExperimentConfi
             scalars = {**metrics, "loss": acc.reduce(loss.detach(), "mean").item(), "lr": lr, "world_size": acc.num_processes}
             logger.log(step, scalars)
             bar.set_postfix(loss=f"{scalars['loss']:.4f}", lr=f"{lr:.2e}")
+        if stage.evaluate is not None and cfg.eval_every and (step % cfg.eval_every == 0 or step == total):
+            _log_evaluation(acc, model, ema, stage, step, total, logger)
         if step % cfg.checkpoint_every == 0 or step == total:
             _save(acc, run_dir, model, ema, opt, sched, step, config, stage)
     bar.close()

@@ -17,6 +17,8 @@ LIFT_HEIGHT = 0.15
 """The barrier origin and both hand-holds must be this high above the table."""
 MAX_END_HEIGHT_GAP = 0.05
 """Level: the two hand-holds may differ in height by at most this much (about 6.5 degrees)."""
+REACH_DISTANCE = 0.05
+"""Progress only: a TCP within this distance of its hand-hold has reached it."""
 
 
 @register_env("LiftBarrier-rf", max_episode_steps=500)
@@ -31,6 +33,9 @@ class LiftBarrierEnv(MultiArmTableEnv):
     **Success Conditions:** the barrier origin is above 0.15 m (the original check) **and** both
     hand-holds are above 0.15 m **and** they differ in height by less than 5 cm (level). A
     one-arm lift tilts the barrier and fails.
+
+    **Progress conditions** (reported, not part of success): `both_reached` (each TCP within 5 cm
+    of its hand-hold), `both_grasped` (each gripper grasps the barrier, ManiSkill's contact test).
     """
 
     TASK_NAME = "LiftBarrier"
@@ -68,7 +73,12 @@ class LiftBarrierEnv(MultiArmTableEnv):
         origin_lifted = self.barrier.pose.p[:, 2] > LIFT_HEIGHT
         ends_lifted = (ends_z > LIFT_HEIGHT).all(dim=1)
         level = (ends_z[:, 0] - ends_z[:, 1]).abs() < MAX_END_HEIGHT_GAP
+        holds = self.grasp_points()  # (B, 2, 3)
+        reached = torch.stack([(self.tcp_position(i) - holds[:, i]).norm(dim=-1) < REACH_DISTANCE for i in range(2)], 1)
+        grasped = torch.stack([self.is_grasping(i, self.barrier) for i in range(2)], dim=1)
         return {
+            "both_reached": reached.all(dim=1),
+            "both_grasped": grasped.all(dim=1),
             "success": origin_lifted & ends_lifted & level,
             "success_original": origin_lifted,
             "barrier_lifted": origin_lifted,

@@ -1,0 +1,1 @@
+"""Learning diagnostics: open-loop action error on demo episodes (used while training and by `clsdp diagnose`)."""

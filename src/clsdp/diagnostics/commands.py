@@ -1,0 +1,84 @@
+"""`clsdp diagnose open-loop`: a trained run's open-loop action error on its dataset's episodes.
+
+    clsdp diagnose open-loop --checkpoint runs/lift_wo --dataset data/LiftBarrier.zarr \
+        --samplers ddpm ddim:10 --episodes 4 --out outputs/diagnose/lift_wo
+
+For each deployed policy of the run (agent<i>/ or joint/), each sampler (`ddpm`, `ddim:<steps>`
+or `default` = the checkpoint's deployment sampler) and each split (train, val), prints the
+median / p90 max-joint error (radians, executed slice) over windows taken every
+n_action_steps, and writes `open_loop.json` plus `open_loop_<policy>.png` (predicted vs recorded
+arm-joint targets over one validation episode) under --out.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import tyro
+
+from clsdp.atomic import atomic_write
+
+
+@dataclass
+class OpenLoopArgs:
+    """Open-loop error of the latest checkpoint of a run, per policy, sampler and split."""
+
+    checkpoint: Path
+    """Run root written by `clsdp train` (holds agent<i>/ or joint/)."""
+    dataset: Path
+    """The dataset the run was trained on (`clsdp data build`)."""
+    samplers: tuple[str, ...] = ("default",)
+    """`default` (the checkpoint's), `ddpm`, or `ddim:<steps>`."""
+    episodes: int = 4
+    """Episodes of each split (the first ones)."""
+    seed: int = 0
+    out: Path | None = None
+    """Folder for open_loop.json and the plots (default: <checkpoint>/diagnose)."""
+
+
+def parse_sampler(spec: str) -> dict:
+    """`default` | `ddpm` | `ddim:<steps>` -> keyword arguments of `open_loop_error`."""
+    if spec == "default":
+        return {}
+    if spec == "ddpm":
+        return {"sampler": "ddpm"}
+    kind, _, steps = spec.partition(":")
+    if kind == "ddim" and steps.isdigit() and int(steps) > 0:
+        return {"sampler": "ddim", "num_inference_steps": int(steps)}
+    raise ValueError(f"sampler {spec!r}: use default, ddpm or ddim:<steps>")
+
+
+def run_open_loop(args: OpenLoopArgs) -> dict:
+    """Measure, print, write open_loop.json and the plots; returns the JSON content."""
+    from clsdp.diagnostics.open_loop import open_loop_error
+    from clsdp.diagnostics.plots import plot_episode
+    from clsdp.training.checkpoint import run_policies_with_datasets
+
+    out = args.out or args.checkpoint / "diagnose"
+    out.mkdir(parents=True, exist_ok=True)
+    samplers = {spec: parse_sampler(spec) for spec in args.samplers}
+    report: dict = {"checkpoint": str(args.checkpoint), "dataset": str(args.dataset), "policies": {}}
+    for name, model, dims, splits in run_policies_with_datasets(args.checkpoint, args.dataset):
+        rows = report["policies"].setdefault(name, {})
+        for spec, kw in samplers.items():
+            for split, ds in splits.items():
+                result = open_loop_error(model, ds, dims, ds.episodes[: args.episodes], seed=args.seed, **kw)
+                rows[f"{spec}/{split}"] = result.summary("open_loop")
+                print(f"{name:>8} {spec:>8} {split:>5}: median {result.median:.4f} rad, "
+                      f"p90 {rows[f'{spec}/{split}']['open_loop/arm_p90']:.4f} rad over {len(result.arm_error)} windows")
+                if split == "val" and spec == args.samplers[0]:
+                    episode = min(result.episodes)
+                    plot_episode(result.episodes[episode], out / f"open_loop_{name}.png",
+                                 f"{name}, {spec}, validation episode {episode}")
+    atomic_write(out / "open_loop.json", json.dumps(report, indent=2))
+    return report
+
+
+def run(argv: list[str]) -> None:
+    cfg = tyro.extras.subcommand_cli_from_dict({"open-loop": OpenLoopArgs}, prog="clsdp diagnose", args=argv)
+    try:
+        run_open_loop(cfg)
+    except (ValueError, FileNotFoundError) as error:
+        raise SystemExit(f"clsdp diagnose: error: {error}") from None
