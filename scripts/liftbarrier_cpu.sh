@@ -1,23 +1,74 @@
 #!/usr/bin/env bash
-# A small, reproducible cpu-preset comparison on LiftBarrier: CLS-DP vs w/o CLS vs DP.
-# Demo seeds 0.. (the first 40 successes), evaluation seeds 1000000..1000019, held-out
-# instructions, DDIM-10. About an hour on a 2-core CPU. Writes docs/results/liftbarrier_cpu/
-# (results files) and docs/results/liftbarrier_cpu_report.{md,json,png}.
+# The cpu-preset LiftBarrier comparison: CLS-DP vs Ours w/o CLS vs centralized DP, same demos,
+# same recipe (clsdp.config.cpu_preset), the same 100 held-out evaluation seeds (1000000..1000099,
+# held-out instructions, DDIM-10 as deployed). About two hours on a 2-core CPU.
+#
+# Every step is skipped when its output is complete, and training resumes from its last
+# checkpoint, so a killed run continues where it stopped. Per-agent trainings run side by side,
+# one process (one thread) per core. Writes docs/results/liftbarrier_cpu/ (results files,
+# open-loop figures, learning curves) and docs/results/liftbarrier_cpu_report.{md,json,png}.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 CLSDP=.venv/bin/clsdp
-OUT=outputs/liftbarrier_cpu
-RESULTS=docs/results/liftbarrier_cpu
+OUT=${OUT:-outputs/liftbarrier_cpu}
+RESULTS=${RESULTS:-docs/results/liftbarrier_cpu}
+DATA="$OUT/LiftBarrier.zarr"
 CAM=(--camera-height 128 --camera-width 128)
-EVAL=(--task LiftBarrier --episodes 20 --workers 2 --sampler ddim --num-inference-steps 10 "${CAM[@]}")
+export OMP_NUM_THREADS=1
+mkdir -p "$OUT/logs" "$RESULTS"
+stamp() { echo "$(date -u +%FT%TZ) $*" | tee -a "$OUT/logs/timeline.txt"; }
 
-$CLSDP demos --task LiftBarrier --num 40 --workers 2 --out "$OUT/demos" "${CAM[@]}"
-$CLSDP data build --demos "$OUT/demos/LiftBarrier" --out "$OUT/LiftBarrier.zarr" --image-size 64 --overwrite
-$CLSDP train contextualizer --dataset "$OUT/LiftBarrier.zarr" --out "$OUT/clsdp" --steps 800 --seed 0
-$CLSDP train action-expert --dataset "$OUT/LiftBarrier.zarr" --out "$OUT/clsdp" --steps 1500 --seed 0
-$CLSDP train action-expert --method wo_cls --dataset "$OUT/LiftBarrier.zarr" --out "$OUT/wo_cls" --steps 1500 --seed 0
-$CLSDP train action-expert --method dp --dataset "$OUT/LiftBarrier.zarr" --out "$OUT/dp" --steps 1500 --seed 0
-for method in clsdp wo_cls dp; do
-  $CLSDP eval "${EVAL[@]}" --method "$method" --checkpoint "$OUT/$method" --out "$RESULTS/LiftBarrier_$method.json"
-done
+# Per-agent trainings in parallel (one per core); `train <method> <stage> [extra args]`.
+train_agents() {
+  local method=$1 stage=$2; shift 2
+  for agent in 0 1; do
+    $CLSDP train "$stage" --method "$method" --dataset "$DATA" --out "$OUT/$method" --agent "$agent" \
+      --seed 0 --resume "$@" > "$OUT/logs/${method}_${stage}_agent${agent}.log" 2>&1 &
+  done
+  wait
+}
+
+evaluate() {
+  local method=$1 file="$RESULTS/LiftBarrier_$1.json"
+  [ -f "$file" ] && return
+  $CLSDP eval --task LiftBarrier --method "$method" --checkpoint "$OUT/$method" --episodes 100 --workers 2 \
+    "${CAM[@]}" --out "$file" --video-episodes 0 1 2>&1 | tail -1
+}
+
+diagnose() {
+  local method=$1
+  $CLSDP diagnose open-loop --checkpoint "$OUT/$method" --dataset "$DATA" --samplers default ddpm \
+    --episodes 10 --out "$RESULTS/open_loop/$method" 2>&1 | grep rad || true
+}
+
+stamp "demos"
+$CLSDP demos --task LiftBarrier --num 100 --workers 2 --out "$OUT/demos" "${CAM[@]}" > "$OUT/logs/demos.log" 2>&1
+stamp "dataset"
+[ -d "$DATA" ] || $CLSDP data build --demos "$OUT/demos/LiftBarrier" --out "$DATA" --image-size 64 --val-ratio 0.1
+
+stamp "w/o CLS: stage 2 (both agents)"
+train_agents wo_cls action-expert
+stamp "w/o CLS: evaluation"
+evaluate wo_cls
+diagnose wo_cls
+
+stamp "CLS-DP: stage 1 (both agents)"
+train_agents clsdp contextualizer --eval-every 250
+stamp "CLS-DP: stage 2 (both agents)"
+train_agents clsdp action-expert
+stamp "CLS-DP: evaluation"
+evaluate clsdp
+diagnose clsdp
+
+stamp "DP: training (one centralized policy, both cores)"
+OMP_NUM_THREADS=2 $CLSDP train action-expert --method dp --dataset "$DATA" --out "$OUT/dp" --seed 0 --resume \
+  > "$OUT/logs/dp_action-expert.log" 2>&1
+stamp "DP: evaluation"
+evaluate dp
+diagnose dp
+
+stamp "report"
+$CLSDP diagnose curves --runs "$OUT/clsdp" "$OUT/wo_cls" "$OUT/dp" --out "$RESULTS/learning_curves"
 $CLSDP report --results "$RESULTS" --out docs/results/liftbarrier_cpu_report
+cp "$OUT/logs/timeline.txt" "$RESULTS/timeline.txt"
+stamp "done"

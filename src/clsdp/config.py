@@ -33,7 +33,7 @@ from typing import Any, Callable
 from clsdp.models.action_expert import ActionExpertConfig, DiffusionConfig
 from clsdp.models.contextualizer import ContextualizerConfig
 from clsdp.models.dims import TaskDims
-from clsdp.models.encoders import MINILM_PACKAGE, PriorEncoderConfig, ResNetConfig
+from clsdp.models.encoders import MINILM_PACKAGE, ImageHeadConfig, PriorEncoderConfig, ResNetConfig
 from clsdp.models.unet import UNetConfig
 from clsdp.training.config import TrainConfig
 
@@ -109,25 +109,31 @@ def apply_method(cfg: ExperimentConfig, method: str) -> ExperimentConfig:
 
 
 def cpu_preset() -> ExperimentConfig:
-    """Small enough to train on a 2-core CPU: 64 px images, latent 32, U-Net (64, 128)."""
+    """Small enough to train on a 2-core CPU: 64 px images, latent 32, U-Net (64, 128), DDIM-10 x0-prediction."""
     dims = TaskDims(num_agents=2, history=3, horizon=8, n_action_steps=6, image_size=64)
-    prior_resnet = ResNetConfig(width=16, stem_pool=False)
+    prior_resnet = ResNetConfig(width=16, stem_pool=True, num_stages=2)  # 8x8 image tokens at 64 px
     encoders = PriorEncoderConfig(
-        kind="minilm+scratch-resnet", pretrained_path=MINILM_PACKAGE, max_text_tokens=16, scratch_resnet=prior_resnet
+        kind="minilm+scratch-resnet", pretrained_path=MINILM_PACKAGE, max_text_tokens=32, scratch_resnet=prior_resnet
     )
     ctx = ContextualizerConfig(
         dims=dims, prior_encoders=encoders, latent_dim=32, d_model=64, n_heads=4,
         fusion_layers=1, encoder_layers=2, decoder_layers=2,
     )
+    # The policy's recipe (docs/learning.md): an 8x8 feature map with spatial-softmax keypoints, random
+    # shifts while training, x0 ("sample") prediction so that DDIM-10 keeps DDPM-100's accuracy.
     expert = ActionExpertConfig(
-        dims=dims, image_encoder=ResNetConfig(width=16, stem_pool=True), image_feature_dim=64, latent_dim=32,
+        dims=dims, image_encoder=ResNetConfig(width=16, stem_pool=True, num_stages=2),
+        image_head=ImageHeadConfig(pool="spatial_softmax", num_keypoints=32, random_shift=4),
+        image_feature_dim=64, latent_dim=32,
         unet=UNetConfig(down_dims=(64, 128), kernel_size=5, n_groups=8, step_embed_dim=32, attn_heads=4),
-        diffusion=DiffusionConfig(num_train_timesteps=100),
+        diffusion=DiffusionConfig(num_train_timesteps=100, prediction_type="sample", sampler="ddim",
+                                  num_inference_steps=10),
     )
     return ExperimentConfig(
         preset="cpu", contextualizer=ctx, action_expert=expert,
         stage1=TrainConfig(steps=2000, batch_size=64, warmup_steps=100, checkpoint_every=250),
-        stage2=TrainConfig(steps=2000, batch_size=32, warmup_steps=100, checkpoint_every=250),
+        stage2=TrainConfig(steps=8000, batch_size=32, lr=3e-4, warmup_steps=100, checkpoint_every=1000,
+                           eval_every=1000),
     )
 
 

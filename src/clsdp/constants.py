@@ -36,6 +36,11 @@ AGENT_ID = "agent_id"
 INSTRUCTION_ID = "instruction_id"
 """Index of the instruction in the task's phrasing list. (B,) int64."""
 
+PRIOR_MEAN = "prior.mean"
+"""The frozen stage-1 prior's mean of z for the sample's current frame (B, Z); a stage-2 cache."""
+PRIOR_LOG_STD = "prior.log_std"
+"""The frozen prior's log sigma of z for the sample's current frame (B, Z); a stage-2 cache."""
+
 # --- camera names (ManiSkill sensor uids) -----------------------------------------------------
 GLOBAL_CAMERA = "head_camera_global"
 

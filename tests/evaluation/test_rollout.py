@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import h5py
+import numpy as np
 import pytest
 import torch
 from helpers.tiny import save_tiny_bert, tiny_config
@@ -12,7 +14,7 @@ from helpers.tiny import save_tiny_bert, tiny_config
 from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.envs.make import make_env
-from clsdp.evaluation.rollout import RolloutSettings, evaluate
+from clsdp.evaluation.rollout import RolloutSettings, evaluate, run_episode
 from clsdp.evaluation.team import DecentralizedTeam, to_policy_image
 from clsdp.evaluation.team_factory import TeamFactory
 from clsdp.experts.demos import DemoConfig, generate_demos
@@ -99,3 +101,33 @@ def test_tiny_checkpoint_gives_identical_episodes_with_one_or_two_workers(tiny_r
     assert two == one
     assert all(r.length == 14 for r in one)
     assert (tmp_path / f"LiftBarrier_seed{seeds[0]}.mp4").stat().st_size > 0
+
+
+class ReplayTeam:
+    """Plays back a demo's recorded actions (what the expert did), one step per call."""
+
+    def __init__(self, actions: dict[str, np.ndarray]) -> None:
+        self.actions, self.num_agents, self.t = actions, len(actions), 0
+
+    def reset(self) -> None:
+        self.t = 0
+
+    def act(self, env, obs, generators):
+        step = {k: v[min(self.t, len(v) - 1)] for k, v in self.actions.items()}
+        self.t += 1
+        return step
+
+
+def test_episodes_record_the_first_step_of_every_task_condition(tiny_run: Path) -> None:
+    demo = tiny_run.parent / "demos" / "LiftBarrier" / "seed_0000000.h5"
+    with h5py.File(demo) as f:
+        actions = {k: f["traj_0"]["actions"][k][:] for k in f["traj_0"]["actions"]}
+    env = make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA)
+    settings = RolloutSettings(task="LiftBarrier", team_factory=None, camera_hw=CAMERA, hold_after_success=2)
+    result = run_episode(env, ReplayTeam(actions), settings, seed=0)  # the demo's own seed: a replay
+    env.close()
+    steps = result.first_steps
+    assert result.success_once and result.success_original_once
+    assert steps["both_reached"] < steps["both_grasped"] < steps["success"] <= result.length
+    assert steps["success_original"] <= steps["success"]
+    assert result.length == steps["success"] + 2

@@ -40,8 +40,8 @@ def test_module_shapes_and_attention_maps(tiny_cfg: ExperimentConfig) -> None:
     model, batch = _model_and_batch(tiny_cfg)
     mu, logsig, maps = model.prior(batch[OBS_IMAGE][:, -1], list(batch["instruction"]), return_attention=True)
     assert mu.shape == logsig.shape == (4, 8)
-    assert len(maps) == 1 and maps[0].shape == (4, 8, 4)  # (B, text tokens, 2x2 cells of a 32 px image)
-    assert torch.allclose(maps[0].sum(-1), torch.ones(4, 8), atol=1e-5)
+    assert len(maps) == 1 and maps[0].shape == (4, 16, 4)  # (B, text tokens, 2x2 cells of a 32 px image)
+    assert torch.allclose(maps[0].sum(-1), torch.ones(4, 16), atol=1e-5)
     future = batch[PRIV_FUTURE_STATES]
     mu_e, ls_e = model.kinematics_encoder(future, torch.zeros(4, 8, dtype=torch.bool))
     assert mu_e.shape == ls_e.shape == (4, 8)
@@ -79,3 +79,18 @@ def test_padded_future_steps_do_not_change_the_loss(tiny_cfg: ExperimentConfig) 
     changed[PRIV_FUTURE_STATES][:, :, 0] += 1.0  # a valid step does count
     torch.manual_seed(0)
     assert not torch.allclose(model(changed, kl_beta=0.1)[0], loss)
+
+
+def test_loss_terms_are_per_sample_sums_and_latent_usage_is_reported(tiny_cfg: ExperimentConfig) -> None:
+    from clsdp.models.contextualizer import reconstruction_error
+
+    model, batch = _model_and_batch(tiny_cfg)
+    recon, target = torch.zeros(2, 2, 3, 4), torch.ones(2, 2, 3, 4)
+    is_pad = torch.tensor([[False, False, True], [False, False, False]])
+    assert reconstruction_error(recon, target, is_pad).tolist() == [16.0, 24.0]  # 2 agents x valid steps x 4
+    model.train()
+    assert "active_dims" not in model(batch, kl_beta=0.1)[1]  # diagnostics cost decodes: evaluation only
+    model.eval()
+    metrics = model(batch, kl_beta=0.1)[1]
+    assert {"active_dims", "kld_max_dim", "recon_z_zero", "recon_prior_mean"} <= metrics.keys()
+    assert 0 <= metrics["active_dims"] <= tiny_cfg.contextualizer.latent_dim

@@ -9,11 +9,14 @@ from safetensors.torch import load_file
 
 from clsdp.models.encoders import (
     ImageFeatureEncoder,
+    ImageHeadConfig,
     PriorEncoderConfig,
     ResNet18GN,
     ResNetConfig,
+    SpatialSoftmax,
     build_prior_encoders,
     pretrained_prefixes,
+    random_shift,
 )
 
 
@@ -70,3 +73,43 @@ def test_missing_pretrained_weights_give_a_clear_error(tmp_path: Path) -> None:
     cfg = PriorEncoderConfig(kind="siglip", pretrained_path=str(tmp_path / "no-such-siglip"))
     with pytest.raises(FileNotFoundError, match="not found locally"):
         build_prior_encoders(cfg)
+
+
+def test_an_instruction_longer_than_the_token_limit_is_refused(tiny_text_dir: Path) -> None:
+    cfg = PriorEncoderConfig(kind="minilm+scratch-resnet", pretrained_path=str(tiny_text_dir), max_text_tokens=4)
+    _, text_enc = build_prior_encoders(cfg)
+    with pytest.raises(ValueError, match="max_text_tokens = 4"):
+        text_enc(["open the drawer now please"])
+
+
+def test_no_task_phrasing_is_truncated_by_the_cpu_preset() -> None:
+    from transformers import AutoTokenizer
+
+    from clsdp.config import cpu_preset
+    from clsdp.envs.instructions import SPLITS, TASK_NAMES, phrasings
+    from clsdp.models.encoders import resolve_pretrained_path
+
+    enc = cpu_preset().contextualizer.prior_encoders
+    tokenizer = AutoTokenizer.from_pretrained(resolve_pretrained_path(enc.pretrained_path))
+    longest = max(len(tokenizer(p)["input_ids"]) for t in TASK_NAMES for s in SPLITS for p in phrasings(t, s))
+    assert longest <= enc.max_text_tokens
+
+
+def test_spatial_softmax_returns_expected_keypoint_coordinates() -> None:
+    pool = SpatialSoftmax(channels=1, keypoints=1)
+    torch.nn.init.ones_(pool.keypoints.weight)
+    torch.nn.init.zeros_(pool.keypoints.bias)
+    fmap = torch.full((1, 1, 5, 5), -1e4)
+    fmap[0, 0, 4, 0] = 1e4  # all mass on the bottom-left cell
+    assert torch.allclose(pool(fmap), torch.tensor([[-1.0, 1.0]]))  # (x, y) in [-1, 1]
+
+
+def test_random_shift_moves_images_only_in_training() -> None:
+    images = torch.rand(4, 3, 16, 16)
+    shifted = random_shift(images, 2)
+    assert shifted.shape == images.shape and not torch.equal(shifted, images)
+    enc = ImageFeatureEncoder(ResNetConfig(width=16, stem_pool=True, num_stages=2), 8,
+                              ImageHeadConfig(pool="spatial_softmax", num_keypoints=4, random_shift=2)).eval()
+    assert torch.equal(enc(images), enc(images))  # no augmentation at evaluation
+    assert enc.backbone(images).shape == (4, 32, 2, 2)  # stride 8 (stem 2, pool 2, one stride-2 stage)
+    assert ResNetConfig(width=16, stem_pool=True, num_stages=2).stride == 8

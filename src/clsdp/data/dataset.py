@@ -131,6 +131,12 @@ class WindowedAgentDataset(_WindowedStoreDataset):
         super().__init__(path, [agent_index], history, horizon, image_size, split, cache_images)
         self.agent_index = agent_index
 
+    def current_frame(self, index: int) -> tuple[torch.Tensor, str]:
+        """Sample `index`'s current image (3, h, w) in [0, 1] and its instruction (no other reads)."""
+        episode = int(self.step_episode[index])
+        image = self._images(self.agent_index, np.array([int(self.steps[index])]))[0]
+        return image, self.store.meta.instructions[int(self.store.instruction_id[episode])]
+
     def __getitem__(self, index: int) -> dict:
         episode, w = self._windows(index)
         i = self.agent_index

@@ -1,4 +1,4 @@
-"""`clsdp diagnose open-loop`: a trained run's open-loop action error on its dataset's episodes.
+"""`clsdp diagnose open-loop | curves`: a trained run's open-loop action error; learning curves.
 
     clsdp diagnose open-loop --checkpoint runs/lift_wo --dataset data/LiftBarrier.zarr \
         --samplers ddpm ddim:10 --episodes 4 --out outputs/diagnose/lift_wo
@@ -8,6 +8,11 @@ or `default` = the checkpoint's deployment sampler) and each split (train, val),
 median / p90 max-joint error (radians, executed slice) over windows taken every
 n_action_steps, and writes `open_loop.json` plus `open_loop_<policy>.png` (predicted vs recorded
 arm-joint targets over one validation episode) under --out.
+
+    clsdp diagnose curves --runs runs/lift runs/lift_wo --out docs/results/learning_curves
+
+plots the open-loop error that training logged (`metrics.jsonl` of every policy run under each
+run root) against the training step, and writes the series as JSON beside the PNG.
 """
 
 from __future__ import annotations
@@ -76,9 +81,36 @@ def run_open_loop(args: OpenLoopArgs) -> dict:
     return report
 
 
+@dataclass
+class CurvesArgs:
+    """Open-loop error against training steps, from the runs' metrics.jsonl."""
+
+    runs: tuple[Path, ...]
+    """Run roots written by `clsdp train` (each holds agent<i>/action-expert or joint/action-expert)."""
+    out: Path = Path("learning_curves")
+    """Writes <out>.png and <out>.json."""
+
+
+def run_curves(args: CurvesArgs) -> dict:
+    """Collect every policy run's logged curves, plot them, write the JSON; returns the JSON content."""
+    from clsdp.diagnostics.plots import plot_curves, read_curves
+
+    series: dict[str, dict] = {}
+    for root in args.runs:
+        files = sorted(Path(root).glob("*/action-expert/metrics.jsonl"))
+        if not files:
+            raise FileNotFoundError(f"no */action-expert/metrics.jsonl under {root}")
+        for f in files:
+            series[f"{Path(root).name}/{f.parent.parent.name}"] = read_curves(f)
+    plot_curves(series, args.out.with_name(args.out.name + ".png"), "open-loop error while training (deployment sampler)")
+    atomic_write(args.out.with_name(args.out.name + ".json"), json.dumps(series, indent=1))
+    return series
+
+
 def run(argv: list[str]) -> None:
-    cfg = tyro.extras.subcommand_cli_from_dict({"open-loop": OpenLoopArgs}, prog="clsdp diagnose", args=argv)
+    cfg = tyro.extras.subcommand_cli_from_dict({"open-loop": OpenLoopArgs, "curves": CurvesArgs},
+                                               prog="clsdp diagnose", args=argv)
     try:
-        run_open_loop(cfg)
+        run_curves(cfg) if isinstance(cfg, CurvesArgs) else run_open_loop(cfg)
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"clsdp diagnose: error: {error}") from None

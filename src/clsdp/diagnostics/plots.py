@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,47 @@ def plot_episode(episode: dict[str, np.ndarray], path: Path, title: str) -> None
             ax.tick_params(labelsize=6)
     axes[0][0].legend(fontsize=6)
     fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    with atomic_output(Path(path)) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
+CURVE_KEYS = ("open_loop/train/arm_median", "open_loop/val/arm_median")
+"""The learning-curve series: the open-loop error on training and validation episodes."""
+
+
+def read_curves(metrics_file: Path) -> dict[str, list[tuple[int, float]]]:
+    """`metrics.jsonl` -> {key: [(step, value), ...]} for the CURVE_KEYS and `val/loss`."""
+    curves: dict[str, list[tuple[int, float]]] = {}
+    for line in Path(metrics_file).read_text().splitlines():
+        row = json.loads(line)
+        for key in (*CURVE_KEYS, "val/loss"):
+            if key in row:
+                curves.setdefault(key, []).append((int(row["step"]), float(row[key])))
+    return curves
+
+
+def plot_curves(runs: dict[str, dict[str, list[tuple[int, float]]]], path: Path, title: str) -> None:
+    """Open-loop error against training steps, one line per (run, split), log scale."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.0))
+    for i, (name, curves) in enumerate(runs.items()):
+        for key, style in zip(CURVE_KEYS, ("--", "-")):
+            if key in curves:
+                steps, values = zip(*curves[key])
+                split = key.split("/")[1]
+                ax.plot(steps, values, style, color=f"C{i}", marker="o", ms=3, label=f"{name} ({split})")
+    ax.set_yscale("log")
+    ax.set_xlabel("training step")
+    ax.set_ylabel("open-loop error, median max-joint (rad)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
     fig.tight_layout()
     with atomic_output(Path(path)) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

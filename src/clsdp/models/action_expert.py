@@ -18,9 +18,9 @@ from diffusers.utils.torch_utils import randn_tensor
 from torch import nn
 from torch.nn import functional as F
 
-from clsdp.constants import ACTION, ACTION_IS_PAD, INSTRUCTION, OBS_IMAGE, OBS_STATE
+from clsdp.constants import ACTION, ACTION_IS_PAD, INSTRUCTION, OBS_IMAGE, OBS_STATE, PRIOR_LOG_STD, PRIOR_MEAN
 from clsdp.data.normalizer import Normalizer
-from clsdp.models.contextualizer import ContextualizerPrior
+from clsdp.models.contextualizer import ContextualizerPrior, sample_gaussian
 from clsdp.models.dims import TaskDims
 from clsdp.models.encoders import ImageFeatureEncoder, ImageHeadConfig, ResNetConfig
 from clsdp.models.unet import ConditionalUnet1D, UNetConfig
@@ -202,10 +202,16 @@ class CLSDPAgent(nn.Module):
         return self
 
     def sample_latent(self, batch: dict, generator: torch.Generator | None = None) -> torch.Tensor | None:
-        """z ~ p(z | own current image, instruction), stop-gradient: (B, Z), or None."""
+        """z ~ p(z | own current image, instruction), stop-gradient: (B, Z), or None.
+
+        A batch that carries the prior's (PRIOR_MEAN, PRIOR_LOG_STD) for its frames (training's
+        cache: the prior is frozen and deterministic) is sampled from them without running it.
+        """
         if self.prior is None:
             return None
         with torch.no_grad():
+            if PRIOR_MEAN in batch:
+                return sample_gaussian(batch[PRIOR_MEAN], batch[PRIOR_LOG_STD], generator)
             return self.prior.sample(batch[OBS_IMAGE][:, -1], batch[INSTRUCTION], generator)
 
     def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:

@@ -8,7 +8,12 @@ For agent i (paper, Sec. "Collaborative Latent Space"):
 * multi-agent kinematics encoder: a Transformer over every agent's future joints s[t+1 : t+H]
   gives a residual (mu_E, log sigma_E); posterior q = N(mu_p + mu_E, sigma_E);
 * decoder: a Transformer from (own s_t, z) *only* to every agent's s[t+1 : t+H];
-* loss = beta * KL(q || p) + MSE reconstruction (normalized joint space, padding masked).
+* loss = beta * KL(q || p) + reconstruction error, both as per-sample *sums* averaged over the
+  batch: the squared error summed over every valid element of the N x H x d_s future (normalized
+  joint space, padding masked), the KL summed over the latent dimensions. One reduction for both
+  terms keeps beta the paper's relative weight; averaging the reconstruction over elements while
+  summing the KL would multiply beta by N * H * d_s (144 for two agents) and invite posterior
+  collapse.
 
 Reads batch keys OBS_IMAGE, OBS_STATE, INSTRUCTION, PRIV_FUTURE_STATES, PRIV_FUTURE_IS_PAD.
 Stage 2 keeps only `ContextualizerPrior`, frozen.
@@ -59,15 +64,36 @@ class ContextualizerConfig:
             raise ValueError(f"kl_warmup_fraction must be in [0, 1], got {self.kl_warmup_fraction}")
 
 
-def gaussian_kl(mu_q: torch.Tensor, logsig_q: torch.Tensor, mu_p: torch.Tensor, logsig_p: torch.Tensor) -> torch.Tensor:
-    """KL(N(mu_q, sig_q^2) || N(mu_p, sig_p^2)) for diagonal Gaussians, summed over the last axis.
+ACTIVE_KL_NATS = 0.01
+"""A latent dimension whose mean KL(q || p) exceeds this many nats counts as active."""
 
-    Closed form per dimension: log(sig_p / sig_q) + (sig_q^2 + (mu_q - mu_p)^2) / (2 sig_p^2) - 1/2.
-    Inputs (..., Z) -> (...).
+
+def gaussian_kl_per_dim(mu_q: torch.Tensor, logsig_q: torch.Tensor, mu_p: torch.Tensor, logsig_p: torch.Tensor
+                        ) -> torch.Tensor:
+    """KL(N(mu_q, sig_q^2) || N(mu_p, sig_p^2)) per dimension of diagonal Gaussians: (..., Z) -> (..., Z).
+
+    Closed form: log(sig_p / sig_q) + (sig_q^2 + (mu_q - mu_p)^2) / (2 sig_p^2) - 1/2.
     """
     var_ratio = torch.exp(2.0 * (logsig_q - logsig_p))
     mean_term = (mu_q - mu_p) ** 2 * torch.exp(-2.0 * logsig_p)
-    return (logsig_p - logsig_q + 0.5 * (var_ratio + mean_term) - 0.5).sum(dim=-1)
+    return logsig_p - logsig_q + 0.5 * (var_ratio + mean_term) - 0.5
+
+
+def gaussian_kl(mu_q: torch.Tensor, logsig_q: torch.Tensor, mu_p: torch.Tensor, logsig_p: torch.Tensor) -> torch.Tensor:
+    """`gaussian_kl_per_dim` summed over the last axis: (..., Z) -> (...)."""
+    return gaussian_kl_per_dim(mu_q, logsig_q, mu_p, logsig_p).sum(dim=-1)
+
+
+def reconstruction_error(recon: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor) -> torch.Tensor:
+    """Squared error summed per sample over the valid steps: recon, target (B, N, H, d_s), is_pad (B, H) -> (B,)."""
+    valid = (~is_pad.bool())[:, None, :, None].to(recon.dtype)  # (B, 1, H, 1)
+    return ((recon - target) ** 2 * valid).sum(dim=(1, 2, 3))
+
+
+def sample_gaussian(mu: torch.Tensor, log_std: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    """mu + sigma * eps for diagonal Gaussians (B, Z); a CPU generator also works for GPU tensors."""
+    eps = randn_tensor(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
+    return mu + torch.exp(log_std) * eps
 
 
 def kl_beta_at(step: int, total_steps: int, cfg: ContextualizerConfig) -> float:
@@ -132,9 +158,7 @@ class ContextualizerPrior(nn.Module):
         self, image: torch.Tensor, instructions: list[str], generator: torch.Generator | None = None
     ) -> torch.Tensor:
         """z ~ p(z | o_t, l): (B, Z)."""
-        mu, logsig = self(image, instructions)
-        eps = randn_tensor(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)  # CPU generator ok on GPU
-        return mu + torch.exp(logsig) * eps
+        return sample_gaussian(*self(image, instructions), generator)
 
 
 class KinematicsEncoder(nn.Module):
@@ -212,9 +236,28 @@ class Contextualizer(nn.Module):
         mu_q = mu_p + mu_e
         z = mu_q + torch.exp(logsig_q) * torch.randn_like(mu_q)  # reparameterized posterior sample
         recon = self.decode(batch, z)  # (B, N, H, d_s)
-        valid = (~is_pad)[:, None, :, None].to(recon.dtype)  # (B, 1, H, 1)
-        sq = (recon - future) ** 2 * valid
-        recon_loss = sq.sum() / (valid.sum() * future.shape[1] * future.shape[-1]).clamp_min(1.0)
-        kld = gaussian_kl(mu_q, logsig_q, mu_p, logsig_p).mean()
+        recon_loss = reconstruction_error(recon, future, is_pad).mean()
+        kl_per_dim = gaussian_kl_per_dim(mu_q, logsig_q, mu_p, logsig_p)  # (B, Z)
+        kld = kl_per_dim.sum(-1).mean()
         loss = recon_loss + kl_beta * kld
-        return loss, {"recon": recon_loss.item(), "kld": kld.item(), "beta": kl_beta, "loss": loss.item()}
+        metrics = {"recon": recon_loss.item(), "kld": kld.item(), "beta": kl_beta, "loss": loss.item()}
+        if not self.training:
+            metrics.update(self.latent_usage(batch, future, is_pad, kl_per_dim, mu_p))
+        return loss, metrics
+
+    @torch.no_grad()
+    def latent_usage(self, batch: dict, future: torch.Tensor, is_pad: torch.Tensor, kl_per_dim: torch.Tensor,
+                     mu_p: torch.Tensor) -> dict[str, float]:
+        """What z carries (evaluation only): active latent dimensions, and the reconstruction when z
+        is zeroed or set to the prior mean (what deployment sees) instead of a posterior sample.
+
+        A dimension is active when its batch-mean KL exceeds `ACTIVE_KL_NATS`; if `recon_z_zero`
+        is no worse than `recon`, the decoder ignores z (posterior collapse).
+        """
+        mean_kl = kl_per_dim.mean(0)  # (Z,)
+        return {
+            "active_dims": float((mean_kl > ACTIVE_KL_NATS).sum()),
+            "kld_max_dim": float(mean_kl.max()),
+            "recon_z_zero": reconstruction_error(self.decode(batch, torch.zeros_like(mu_p)), future, is_pad).mean().item(),
+            "recon_prior_mean": reconstruction_error(self.decode(batch, mu_p), future, is_pad).mean().item(),
+        }

@@ -294,6 +294,12 @@ class FrozenTextEncoder(FrozenPretrained):
     @torch.no_grad()
     def _encode_new(self, texts: list[str]) -> None:
         device = next(self.model.parameters()).device
+        lengths = [len(ids) for ids in self.tokenizer(texts)["input_ids"]]
+        too_long = [(t, n) for t, n in zip(texts, lengths) if n > self.max_tokens]
+        if too_long:
+            text, n = too_long[0]
+            raise ValueError(f"instruction {text!r} has {n} tokens, more than PriorEncoderConfig.max_text_tokens = "
+                             f"{self.max_tokens}: raise it (a truncated instruction loses its meaning)")
         enc = self.tokenizer(
             texts, padding="max_length", truncation=True, max_length=self.max_tokens, return_tensors="pt"
         ).to(device)

@@ -34,6 +34,7 @@ from clsdp.config import PRESETS, ExperimentConfig, apply_method, apply_override
 from clsdp.training.checkpoint import check_compatible, latest_checkpoint, policy_run_dir, read_checkpoint_config
 from clsdp.training.data import dataset_num_agents, make_dataset, make_joint_dataset
 from clsdp.training.loop import Stage, make_accelerator, train
+from clsdp.training.prior_cache import PriorCachedDataset
 from clsdp.training.stages import build_stage
 from clsdp.training.validation import ValidationData, make_evaluator
 
@@ -169,7 +170,12 @@ def train_agent(args: TrainArgs, agent: int, num_agents: int, acc: Accelerator) 
         ctx_ckpt = latest_checkpoint(ctx_run)
         if ctx_ckpt is None:
             raise SystemExit(f"clsdp train action-expert: no contextualizer checkpoint under {ctx_run}; train stage 1 first")
-    stage = _with_validation(build_stage(args.stage, cfg, normalizer, ctx_ckpt), args, cfg, dataset, val)
+    stage = build_stage(args.stage, cfg, normalizer, ctx_ckpt)
+    if ctx_ckpt is not None and source is not None:  # the frozen prior's output, once per frame
+        prior = stage.model.prior
+        dataset = PriorCachedDataset(dataset, prior)
+        val = None if val is None else PriorCachedDataset(val, prior)
+    stage = _with_validation(stage, args, cfg, dataset, val)
     return _train_and_summarize(args, stage, dataset, run_dir, cfg, acc, agent)
 
 

@@ -1,0 +1,56 @@
+"""Stage-2 speed-up: the frozen prior's (mu, log sigma) computed once per dataset frame.
+
+CLS-DP's action-expert samples z ~ p(z | o_t, l) from the frozen stage-1 prior at every step.
+The prior is deterministic (eval mode, no augmentation) and reads only the current frame and the
+episode's instruction, so its output per stored frame never changes during stage 2: running the
+MiniLM + ResNet prior once over the dataset, instead of at every optimizer step, gives the same
+distribution of z at a fraction of the cost. `PriorCachedDataset` adds PRIOR_MEAN and
+PRIOR_LOG_STD to each sample; `CLSDPAgent.sample_latent` then samples from them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+from tqdm.auto import tqdm
+
+from clsdp.constants import PRIOR_LOG_STD, PRIOR_MEAN
+from clsdp.models.contextualizer import ContextualizerPrior
+
+
+@torch.no_grad()
+def prior_statistics(prior: ContextualizerPrior, dataset: Dataset, batch_size: int = 256
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(mu, log sigma), each (S, Z) float32, of every sample's current frame of a windowed agent dataset."""
+    prior.eval()
+    device = next(prior.parameters()).device
+    mus, log_stds = [], []
+    for lo in tqdm(range(0, len(dataset), batch_size), desc="prior cache", leave=False):
+        samples = [dataset.current_frame(i) for i in range(lo, min(lo + batch_size, len(dataset)))]
+        images = torch.stack([image for image, _ in samples]).to(device)  # (b, 3, h, w)
+        mu, log_std = prior(images, [text for _, text in samples])
+        mus.append(mu.cpu().numpy())
+        log_stds.append(log_std.cpu().numpy())
+    return np.concatenate(mus), np.concatenate(log_stds)
+
+
+class PriorCachedDataset(Dataset):
+    """A windowed agent dataset whose samples also carry the prior's statistics of their current frame."""
+
+    def __init__(self, base: Dataset, prior: ContextualizerPrior) -> None:
+        self.base = base
+        self.mu, self.log_std = prior_statistics(prior, base)
+
+    def __len__(self) -> int:
+        return len(self.base)
+
+    def __getattr__(self, name: str):
+        # episodes, steps, ... of the base (diagnostics read them); only called for missing attributes
+        if name == "base":
+            raise AttributeError(name)
+        return getattr(self.base, name)
+
+    def __getitem__(self, index: int) -> dict:
+        return {**self.base[index], PRIOR_MEAN: torch.from_numpy(self.mu[index]),
+                PRIOR_LOG_STD: torch.from_numpy(self.log_std[index])}

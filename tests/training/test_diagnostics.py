@@ -1,0 +1,102 @@
+"""Learning diagnostics: open-loop error (falls when a model overfits), logging while training,
+`clsdp diagnose open-loop`, the stage-2 prior cache."""
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from clsdp.config import ExperimentConfig, apply_method, apply_overrides
+from clsdp.constants import PRIOR_LOG_STD, PRIOR_MEAN
+from clsdp.data.build import BuildConfig, build_dataset
+from clsdp.data.testing import write_demo_file
+from clsdp.diagnostics.commands import OpenLoopArgs, parse_sampler, run_open_loop
+from clsdp.diagnostics.open_loop import open_loop_error, window_errors
+from clsdp.models.contextualizer import ContextualizerPrior
+from clsdp.training.data import make_dataset
+from clsdp.training.loop import train
+from clsdp.training.prior_cache import PriorCachedDataset
+from clsdp.training.stages import build_stage
+from clsdp.training.validation import ValidationData, make_evaluator
+
+
+@pytest.fixture
+def store(tmp_path: Path) -> Path:
+    """Two fake episodes of 30 steps; the second is the validation episode."""
+    h5 = write_demo_file(tmp_path / "demos", steps=(30, 30), image_hw=(32, 32))
+    out = tmp_path / "data.zarr"
+    build_dataset(BuildConfig(demos=(h5,), out=out, image_size=32, val_ratio=0.5))
+    return out
+
+
+def _wo_cls(cfg: ExperimentConfig, steps: int) -> ExperimentConfig:
+    cfg = apply_overrides(apply_method(cfg, "wo_cls"), ["action_expert.diffusion.prediction_type=sample"])
+    return dataclasses.replace(cfg, stage2=dataclasses.replace(cfg.stage2, steps=steps, checkpoint_every=steps,
+                                                               log_every=steps, warmup_steps=5))
+
+
+def test_window_errors_use_the_executed_arm_joints_only() -> None:
+    from clsdp.models.dims import TaskDims
+
+    dims = TaskDims(history=2, horizon=4, n_action_steps=2)  # executed: chunk indices 1, 2
+    pred, target = torch.zeros(1, 4, 8), torch.zeros(1, 4, 8)
+    target[0, 0, :7] = 9.0  # not executed
+    target[0, 1, 3] = 0.5  # executed arm joint
+    target[0, 2, 7] = 1.0  # executed gripper
+    target[0, 2, 0] = 3.0  # executed, but padded
+    arm, grip = window_errors(pred, target, torch.tensor([[False, False, True, True]]), dims)
+    assert arm.tolist() == [0.5] and grip.tolist() == [0.0]
+
+
+def test_open_loop_error_falls_when_a_model_overfits_one_episode(store: Path, tiny_cfg: ExperimentConfig,
+                                                                 tmp_path: Path) -> None:
+    cfg = _wo_cls(tiny_cfg, steps=150)
+    train_ds, normalizer = make_dataset(store, 0, cfg.dims)
+    stage = build_stage("action-expert", cfg, normalizer, None)
+    before = open_loop_error(stage.model, train_ds, cfg.dims).median
+    train(stage, train_ds, tmp_path / "run", cfg)
+    after = open_loop_error(stage.model, train_ds, cfg.dims).median
+    assert after < 0.5 * before
+
+
+def test_training_logs_validation_loss_and_open_loop_error(store: Path, tiny_cfg: ExperimentConfig,
+                                                           tmp_path: Path) -> None:
+    cfg = _wo_cls(tiny_cfg, steps=4)
+    cfg = dataclasses.replace(cfg, stage2=dataclasses.replace(cfg.stage2, eval_every=2))
+    train_ds, normalizer = make_dataset(store, 0, cfg.dims)
+    val_ds, _ = make_dataset(store, 0, cfg.dims, split="val")
+    assert set(train_ds.episodes).isdisjoint(val_ds.episodes)
+    stage = build_stage("action-expert", cfg, normalizer, None)
+    stage = dataclasses.replace(stage, evaluate=make_evaluator(ValidationData(val_ds, train_ds, loss_batches=2),
+                                                               stage.loss_kwargs, cfg.dims))
+    train(stage, train_ds, tmp_path / "agent0" / "action-expert", cfg)
+    rows = [json.loads(line) for line in (tmp_path / "agent0" / "action-expert" / "metrics.jsonl").open()]
+    evaluated = [r for r in rows if "val/loss" in r]
+    assert [r["step"] for r in evaluated] == [2, 4]
+    assert {"open_loop/train/arm_median", "open_loop/val/arm_median"} <= evaluated[0].keys()
+
+    report = run_open_loop(OpenLoopArgs(checkpoint=tmp_path, dataset=store, samplers=("default", "ddpm"),
+                                        out=tmp_path / "diag"))
+    assert set(report["policies"]["agent0"]) == {"default/train", "default/val", "ddpm/train", "ddpm/val"}
+    assert (tmp_path / "diag" / "open_loop_agent0.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_sampler_specs_are_parsed_with_clear_errors() -> None:
+    assert parse_sampler("ddim:10") == {"sampler": "ddim", "num_inference_steps": 10}
+    assert parse_sampler("default") == {}
+    with pytest.raises(ValueError, match="ddim:<steps>"):
+        parse_sampler("ddim:ten")
+
+
+def test_prior_cache_holds_the_prior_of_each_current_frame(store: Path, tiny_cfg: ExperimentConfig) -> None:
+    ds, _ = make_dataset(store, 1, tiny_cfg.dims)
+    prior = ContextualizerPrior(tiny_cfg.contextualizer).eval()
+    cached = PriorCachedDataset(ds, prior)
+    item = cached[7]
+    with torch.no_grad():
+        mu, log_std = prior(item["observation.image"][-1:], [item["instruction"]])
+    assert torch.allclose(item[PRIOR_MEAN], mu[0], atol=1e-5) and torch.allclose(item[PRIOR_LOG_STD], log_std[0], atol=1e-5)
+    assert cached.episodes == ds.episodes and np.array_equal(cached.steps, ds.steps)
