@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("clsdp.bench", "Benchmarks: env stepping (fast vs stock render), training, inference."),
     "train": ("clsdp.training.cli", "Train CLS-DP stage 1 (contextualizer) or 2 (action-expert) per agent."),
     "diagnose": ("clsdp.diagnostics.commands", "Learning diagnostics: open-loop action error of a trained run on its demos."),
+    "export": ("clsdp.training.export", "Copy a trained run's deployed policies (config + EMA weights) to ship them."),
     "info": ("clsdp.info", "Parameter counts per module of the CLS-DP models for each preset."),
     "report": ("clsdp.evaluation.report", "Table II / III (markdown, JSON, plot) from evaluation results files."),
 }

@@ -14,6 +14,9 @@ derives each from a preset, so all share its encoders, U-Net, diffusion and opti
              no cross-attention); needs no stage-1 run.
 * `dp`       centralized Diffusion Policy: one `CentralizedDP` over all N cameras + qpos, joint
              action (H, N * 8); the preset's action-expert sizes, no latent.
+* `state_dp` diagnostic, never in a table: the decentralized "w/o CLS" expert with the image replaced
+             by the task objects' privileged poses (+ own qpos). It trains in minutes and tells a
+             vision problem from a control problem; it reads the simulator's state at run time.
 * `large_dp` DP scaled up by `LARGE_DP_SCALE` = 2 on the U-Net channels and the image feature:
              cpu   U-Net down_dims (64, 128) -> (128, 256), image feature 64 -> 128;
              paper U-Net down_dims (256, 512, 1024) -> (512, 1024, 2048) (diffusion_policy's own
@@ -79,12 +82,14 @@ class ExperimentConfig:
         )
 
 
-METHODS = ("clsdp", "wo_cls", "dp", "large_dp")
+METHODS = ("clsdp", "wo_cls", "dp", "large_dp", "state_dp")
 """Method names used by the CLI, checkpoints, evaluation and benchmarks."""
-DECENTRALIZED_METHODS = ("clsdp", "wo_cls")
+DECENTRALIZED_METHODS = ("clsdp", "wo_cls", "state_dp")
 """One policy per agent on its local view (runs under <run>/agent<i>/)."""
 CENTRALIZED_METHODS = ("dp", "large_dp")
 """One policy over the joint observation and action (runs under <run>/joint/)."""
+DIAGNOSTIC_METHODS = ("state_dp",)
+"""Methods that read privileged simulator state at run time: diagnostics, refused by reports."""
 LARGE_DP_SCALE = 2
 """LargeDP multiplies DP's U-Net channels and image feature width by this."""
 
@@ -102,6 +107,8 @@ def apply_method(cfg: ExperimentConfig, method: str) -> ExperimentConfig:
     expert = cfg.action_expert
     if method != "clsdp":
         expert = dataclasses.replace(expert, use_latent=False)
+    if method == "state_dp":
+        expert = dataclasses.replace(expert, observation="state")
     if method == "large_dp":
         unet = dataclasses.replace(expert.unet, down_dims=tuple(LARGE_DP_SCALE * c for c in expert.unet.down_dims))
         expert = dataclasses.replace(expert, unet=unet, image_feature_dim=LARGE_DP_SCALE * expert.image_feature_dim)

@@ -1,14 +1,20 @@
-"""`clsdp quickstart`: the whole slice on one 2-agent task at a tiny preset (~15 min on 2 cores).
+"""`clsdp quickstart`: the whole slice on one 2-agent task at a tiny preset (~15 min on 2 cores),
+then the shipped, fully trained CLS-DP team of that task.
 
 demos (scripted expert) -> dataset -> stage 1 + stage 2 for every agent -> decentralized
 evaluation on held-out seeds with 2 workers -> report + one rollout video, all under `--out`.
 The tiny settings only show that every stage runs and connects: its success rates are NOT
 meaningful results. Re-running resumes the demos and the training runs.
+
+Then, when the repository ships a trained team for the task (`pretrained/<task>_clsdp`, made by
+the command in its deployment.json), the same evaluation runs it on a few held-out seeds and saves
+a video under `<out>/pretrained/`, so a new user sees a succeeding decentralized team.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from pathlib import Path
 
@@ -19,7 +25,11 @@ from clsdp.envs.registry import task_spec
 from clsdp.evaluation.commands import EvalArgs, run_evaluation
 from clsdp.evaluation.report import make_report
 from clsdp.experts.demos import DemoConfig, generate_demos
+from clsdp.training.export import DEPLOYMENT_MANIFEST
 from clsdp.training import cli as train_cli
+
+PRETRAINED_DIR = Path(__file__).resolve().parents[2] / "pretrained"
+"""Shipped deployment folders (`clsdp export`) in a source checkout: <task>_clsdp/."""
 
 
 @dataclasses.dataclass
@@ -38,6 +48,10 @@ class QuickstartArgs:
     eval_episodes: int = 4
     workers: int = 2
     ddim_steps: int = 10
+    pretrained_episodes: int = 4
+    """Held-out episodes of the shipped trained team (0 skips it)."""
+    pretrained: Path | None = None
+    """Shipped team to evaluate (default: pretrained/<task>_clsdp of this checkout, if present)."""
 
 
 def quickstart(args: QuickstartArgs) -> dict[str, Path]:
@@ -65,9 +79,29 @@ def quickstart(args: QuickstartArgs) -> dict[str, Path]:
     timings["evaluation"] = time.perf_counter() - start - sum(timings.values())
     report = args.out / "report"
     make_report([results_path.parent], report, command=f"clsdp report --results {results_path.parent} --out {report}")
+    outputs = {"report": report.with_suffix(".md"), "video_dir": results_path.parent / "videos",
+               "results": results_path, "runs": runs}
+    pretrained = args.pretrained or PRETRAINED_DIR / f"{spec.name}_clsdp"
+    if args.pretrained_episodes and (pretrained / DEPLOYMENT_MANIFEST).is_file():
+        outputs["pretrained_results"] = evaluate_pretrained(pretrained, spec.name, args)
+        timings["pretrained evaluation"] = time.perf_counter() - start - sum(timings.values())
     print("minutes per stage: " + ", ".join(f"{k} {v / 60:.1f}" for k, v in timings.items()))
-    return {"report": report.with_suffix(".md"), "video_dir": results_path.parent / "videos",
-            "results": results_path, "runs": runs}
+    return outputs
+
+
+def evaluate_pretrained(folder: Path, task: str, args: QuickstartArgs) -> Path:
+    """Evaluate a shipped team (`clsdp export` folder) on held-out seeds with its demos' cameras."""
+    manifest = json.loads((folder / DEPLOYMENT_MANIFEST).read_text())
+    height, width = manifest["camera_hw"]
+    path, results = run_evaluation(EvalArgs(
+        task=task, checkpoint=folder, method=manifest["method"], episodes=args.pretrained_episodes,
+        workers=args.workers, camera_height=height, camera_width=width,
+        out=args.out / "pretrained" / f"{task}_{manifest['method']}.json", video_episodes=(0,),
+    ))
+    wins = sum(e.success_once for e in results.episodes)
+    print(f"shipped {results.method_label} team ({folder}): {wins}/{len(results.episodes)} held-out episodes "
+          f"succeed; video in {path.parent / 'videos'}")
+    return path
 
 
 def run(argv: list[str]) -> None:
@@ -75,4 +109,4 @@ def run(argv: list[str]) -> None:
     print((outputs["report"]).read_text())
     for name, path in outputs.items():
         print(f"{name:<10} {path}")
-    print("(tiny preset: these success rates are not meaningful results)")
+    print("(tiny preset: these success rates are not meaningful results; `pretrained_results` is the shipped team)")

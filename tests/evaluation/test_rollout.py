@@ -131,3 +131,31 @@ def test_episodes_record_the_first_step_of_every_task_condition(tiny_run: Path) 
     assert steps["both_reached"] < steps["both_grasped"] < steps["success"] <= result.length
     assert steps["success_original"] <= steps["success"]
     assert result.length == steps["success"] + 2
+
+
+def test_state_only_diagnostic_reads_at_run_time_the_poses_it_trained_on(tiny_run: Path, tmp_path: Path) -> None:
+    from clsdp.config import apply_method
+    from clsdp.constants import PRIV_OBJECT_POSE
+    from clsdp.data.store import DatasetStore
+    from clsdp.evaluation.team import PrivilegedStateTeam
+
+    store = tiny_run.parent / "data.zarr"
+    data = DatasetStore.open(store)
+    assert data.meta.object_names == ("barrier",) and data.object_pose.shape[1] == 7
+    env = make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA)
+    env.reset(seed=data.meta.episodes[0].seed)
+    assert torch.allclose(env.unwrapped.recorded_object_poses()[0], torch.from_numpy(data.object_pose[0]), atol=1e-5)
+    env.close()
+
+    base = tiny_config(save_tiny_bert(tmp_path / "bert"), steps=2)
+    cfg = apply_method(base.with_dims(object_pose_dim=7), "state_dp")
+    for agent in range(2):
+        dataset, normalizer = make_dataset(store, agent, cfg.dims)
+        assert dataset[0][PRIV_OBJECT_POSE].shape == (cfg.dims.history, 7)
+        train(build_stage("action-expert", cfg, normalizer, None), dataset,
+              tmp_path / "runs" / f"agent{agent}" / "action-expert", cfg)
+    factory = TeamFactory(tmp_path / "runs", "state_dp", 2)
+    assert isinstance(factory(), PrivilegedStateTeam)
+    settings = RolloutSettings(task="LiftBarrier", team_factory=factory, camera_hw=CAMERA, max_steps=7)
+    (result,) = evaluate(settings, eval_seeds(1), workers=1)
+    assert result.length == 7

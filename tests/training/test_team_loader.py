@@ -111,3 +111,22 @@ def test_mismatches_give_clear_errors(tmp_path: Path, tiny_cfg: ExperimentConfig
         load_team_policies(tmp_path / "dp", "large_dp", 2)
     with pytest.raises(FileNotFoundError, match="wo_cls"):
         load_team_policies(tmp_path / "dp", "wo_cls", 2)
+
+
+def test_an_exported_team_loads_like_its_run_and_holds_only_deployment_files(tmp_path: Path,
+                                                                              tiny_cfg: ExperimentConfig) -> None:
+    from clsdp.training.export import DEPLOYMENT_MANIFEST, export_deployment
+
+    torch.manual_seed(0)
+    cfg = _train_method(tiny_cfg, "clsdp", tmp_path / "run")
+    n = cfg.dims.num_agents
+    out = export_deployment(tmp_path / "run", "clsdp", n, tmp_path / "shipped", {"trained_by": "test"})
+    files = sorted(p.name for p in out.rglob("*") if p.is_file())
+    assert files == sorted([DEPLOYMENT_MANIFEST] + ["config.json", "ema.safetensors"] * n)
+    manifest = json.loads((out / DEPLOYMENT_MANIFEST).read_text())
+    assert manifest["trained_by"] == "test" and manifest["training_only_parameters"] == \
+        training_only_parameters(tmp_path / "run", "clsdp", n)
+    local, _ = _windows(cfg)
+    for a, b in zip(load_team_policies(tmp_path / "run", "clsdp", n), load_team_policies(out, "clsdp", n)):
+        g1, g2 = torch.Generator().manual_seed(5), torch.Generator().manual_seed(5)
+        assert torch.equal(a.predict_action_chunk(local, g1), b.predict_action_chunk(local, g2))

@@ -16,6 +16,7 @@ nothing at the output path.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import shutil
 import uuid
@@ -28,7 +29,7 @@ import numpy as np
 import zarr
 from tqdm import tqdm
 
-from clsdp.constants import ACTION, ACTION_DIM, OBS_STATE, PRIV_FUTURE_STATES, QPOS_DIM, agent_uid
+from clsdp.constants import ACTION, ACTION_DIM, OBS_STATE, PRIV_FUTURE_STATES, PRIV_OBJECT_POSE, QPOS_DIM, agent_uid
 from clsdp.data import store as layout
 from clsdp.data.demo_files import (
     CONTROL_MODE,
@@ -164,8 +165,9 @@ def _staged_output(out: Path, overwrite: bool) -> Iterator[Path]:
             shutil.rmtree(staging)
 
 
-def _write_arrays(root: zarr.Group, cfg: BuildConfig, episodes: Sequence[DemoEpisode], num_agents: int) -> None:
-    """Stream every episode into the store's data/ arrays (ΣT rows each)."""
+def _write_arrays(root: zarr.Group, cfg: BuildConfig, episodes: Sequence[DemoEpisode], num_agents: int
+                  ) -> tuple[str, ...]:
+    """Stream every episode into the store's data/ arrays (ΣT rows each); returns the object names."""
     total = sum(e.num_steps for e in episodes)
     size = cfg.image_size
     qpos = np.empty((total, num_agents, QPOS_DIM), np.float32)
@@ -176,6 +178,9 @@ def _write_arrays(root: zarr.Group, cfg: BuildConfig, episodes: Sequence[DemoEpi
         )
         for i in range(num_agents)
     ]
+    with read_episodes(episodes[0].h5_path) as reader:
+        names = reader.object_names(episodes[0])
+    poses = np.empty((total, 7 * len(names)), np.float32)
     offset = 0
     by_file: dict[Path, list[DemoEpisode]] = {}
     for e in episodes:
@@ -185,6 +190,10 @@ def _write_arrays(root: zarr.Group, cfg: BuildConfig, episodes: Sequence[DemoEpi
             with read_episodes(h5_path) as reader:
                 for e in file_episodes:
                     rows = slice(offset, offset + e.num_steps)
+                    if names and reader.object_names(e) != names:
+                        raise BuildError(f"{h5_path}: episode {e.episode_id} records objects {reader.object_names(e)}, "
+                                         f"not {names} like the first episode")
+                    poses[rows] = reader.object_poses(e, names)
                     for i in range(num_agents):
                         qpos[rows, i] = reader.qpos(e, i)
                         action[rows, i] = reader.actions(e, i)
@@ -196,6 +205,9 @@ def _write_arrays(root: zarr.Group, cfg: BuildConfig, episodes: Sequence[DemoEpi
                     bar.update()
     root.create_dataset(layout.QPOS_KEY, data=qpos, chunks=(min(total, 4096), num_agents, QPOS_DIM))
     root.create_dataset(layout.ACTION_KEY, data=action, chunks=(min(total, 4096), num_agents, ACTION_DIM))
+    if names:
+        root.create_dataset(layout.OBJECT_POSE_KEY, data=poses, chunks=(min(total, 4096), poses.shape[1]))
+    return names
 
 
 def _write_normalizers(staging: Path, root: zarr.Group, num_agents: int) -> None:
@@ -211,8 +223,9 @@ def _write_normalizers(staging: Path, root: zarr.Group, num_agents: int) -> None
     action = root[layout.ACTION_KEY][:][~step_is_val]  # (n, N, 8)
     pooled_qpos = qpos.reshape(-1, QPOS_DIM)  # (n * N, 9)
     (staging / layout.NORMALIZER_DIR).mkdir()
+    objects = {PRIV_OBJECT_POSE: root[layout.OBJECT_POSE_KEY][:][~step_is_val]} if layout.OBJECT_POSE_KEY in root else {}
     for i in range(num_agents):
-        fitted = Normalizer.fit({ACTION: action[:, i], OBS_STATE: qpos[:, i], PRIV_FUTURE_STATES: pooled_qpos})
+        fitted = Normalizer.fit({ACTION: action[:, i], OBS_STATE: qpos[:, i], PRIV_FUTURE_STATES: pooled_qpos, **objects})
         fitted.save(layout.normalizer_path(staging, agent_uid(i)))
     joint = Normalizer.fit({ACTION: action.reshape(len(action), -1), OBS_STATE: pooled_qpos})
     joint.save(layout.normalizer_path(staging, layout.JOINT_NORMALIZER))
@@ -251,7 +264,8 @@ def build_dataset(cfg: BuildConfig) -> layout.DatasetMeta:
     )
     with _staged_output(Path(cfg.out), cfg.overwrite) as staging:
         root = zarr.open_group(str(staging), mode="w")
-        _write_arrays(root, cfg, episodes, num_agents)
+        object_names = _write_arrays(root, cfg, episodes, num_agents)
+        meta = dataclasses.replace(meta, object_names=object_names)
         root.create_dataset(layout.EPISODE_ENDS_KEY, data=np.cumsum([e.num_steps for e in episodes], dtype=np.int64))
         root.create_dataset(layout.INSTRUCTION_ID_KEY, data=np.array([e.instruction_id for e in episodes], np.int64))
         root.create_dataset(layout.IS_VAL_KEY, data=is_val)

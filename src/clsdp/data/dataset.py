@@ -27,6 +27,7 @@ from clsdp.constants import (
     OBS_STATE,
     PRIV_FUTURE_IS_PAD,
     PRIV_FUTURE_STATES,
+    PRIV_OBJECT_POSE,
 )
 from clsdp.data.images import resize_frames
 from clsdp.data.sampler import SampleWindows, WindowSpec, episode_starts, sample_steps, sample_windows
@@ -114,6 +115,7 @@ class WindowedAgentDataset(_WindowedStoreDataset):
     PRIV_FUTURE_STATES  (N_agents, H, 9) float32        all agents' qpos, t+1 .. t+H
     PRIV_FUTURE_IS_PAD  (H,) bool
     AGENT_ID            () int64
+    PRIV_OBJECT_POSE    (L, K * 7) float32              every object's pose, t-L+1 .. t (if recorded)
     """
 
     def __init__(
@@ -149,6 +151,7 @@ class WindowedAgentDataset(_WindowedStoreDataset):
             PRIV_FUTURE_STATES: torch.from_numpy(self.store.qpos[w.future].transpose(1, 0, 2).copy()),  # (N, H, 9)
             PRIV_FUTURE_IS_PAD: torch.from_numpy(w.future_is_pad),
             AGENT_ID: torch.tensor(i, dtype=torch.int64),
+            **({} if self.store.object_pose is None else {PRIV_OBJECT_POSE: torch.from_numpy(self.store.object_pose[w.obs])}),
         }
 
 

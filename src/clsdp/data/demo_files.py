@@ -286,6 +286,17 @@ class EpisodeReader:
         """Commanded actions a_0 .. a_{T-1}: (T, ACTION_DIM) float32."""
         return self._read(f"{episode.traj_key}/actions/{agent_uid(agent_index)}", slice(0, episode.num_steps))
 
+    def object_names(self, episode: DemoEpisode) -> tuple[str, ...]:
+        """Names of the recorded task objects (env_states/actors except the table), sorted; () if none."""
+        group = self._h5.get(f"{episode.traj_key}/env_states/actors")
+        return tuple(sorted(k for k in group if k != "table")) if group is not None else ()
+
+    def object_poses(self, episode: DemoEpisode, names: tuple[str, ...]) -> np.ndarray:
+        """Poses (p, q) of the named objects at steps 0 .. T-1: (T, K * 7) float32 (env states' first 7)."""
+        rows = slice(0, episode.num_steps)
+        poses = [self._read(f"{episode.traj_key}/env_states/actors/{n}", rows)[:, :7] for n in names]
+        return np.concatenate(poses, axis=1).astype(np.float32) if poses else np.zeros((episode.num_steps, 0), np.float32)
+
     def rgb_chunks(self, episode: DemoEpisode, agent_index: int, chunk: int) -> Iterator[np.ndarray]:
         """The agent's head-camera frames 0 .. T-1 in pieces of (<=chunk, H, W, 3) uint8."""
         key = f"{episode.traj_key}/obs/sensor_data/{agent_camera(agent_index)}/rgb"

@@ -4,6 +4,7 @@
       data/rgb/panda-<i>   (ΣT, 3, h, w) uint8  agent i's head camera, resized, chunked by frames
       data/qpos            (ΣT, N, 9) float32   every agent's measured qpos s_t (proprio + privileged)
       data/action          (ΣT, N, 8) float32   every agent's commanded action a_t
+      data/object_pose     (ΣT, K * 7) float32  every task object's pose (privileged; when recorded)
       meta/episode_ends    (E,) int64           cumulative step counts (diffusion_policy convention)
       meta/instruction_id  (E,) int64           per episode; text in DatasetMeta.instructions
       meta/is_val          (E,) bool            the fixed validation split, by episode
@@ -30,6 +31,7 @@ META_ATTR = "clsdp_dataset"
 RGB_GROUP = "data/rgb"
 QPOS_KEY = "data/qpos"
 ACTION_KEY = "data/action"
+OBJECT_POSE_KEY = "data/object_pose"
 EPISODE_ENDS_KEY = "meta/episode_ends"
 INSTRUCTION_ID_KEY = "meta/instruction_id"
 IS_VAL_KEY = "meta/is_val"
@@ -78,6 +80,8 @@ class DatasetMeta:
     source_files: tuple[str, ...]
     episodes: tuple[EpisodeSource, ...]
     format_version: int = FORMAT_VERSION
+    object_names: tuple[str, ...] = ()
+    """Objects whose poses `data/object_pose` holds, in its column order (7 columns each)."""
 
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
@@ -95,6 +99,7 @@ class DatasetMeta:
                 "instructions": {int(k): v for k, v in d["instructions"].items()},
                 "source_files": tuple(d["source_files"]),
                 "episodes": tuple(EpisodeSource(**e) for e in d["episodes"]),
+                "object_names": tuple(d.get("object_names", ())),
             }
         )
 
@@ -116,6 +121,8 @@ class DatasetStore:
     action: np.ndarray
     """(ΣT, N, ACTION_DIM) float32."""
     _root: zarr.Group = field(repr=False)
+    object_pose: np.ndarray | None = None
+    """(ΣT, K * 7) float32, or None for a store built from demos without env states."""
 
     @classmethod
     def open(cls, path: Path | str) -> DatasetStore:
@@ -132,6 +139,7 @@ class DatasetStore:
             qpos=root[QPOS_KEY][:],
             action=root[ACTION_KEY][:],
             _root=root,
+            object_pose=root[OBJECT_POSE_KEY][:] if OBJECT_POSE_KEY in root else None,
         )
 
     def rgb(self, agent_index: int) -> zarr.Array:

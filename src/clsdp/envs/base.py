@@ -217,6 +217,13 @@ class MultiArmTableEnv(BaseEnv):
             state[f"pose/{name}"] = actor.pose.raw_pose
         return state
 
+    def recorded_object_poses(self) -> torch.Tensor:
+        """Training-only: every recorded object's pose (p, q), (num_envs, K * 7), in the column order
+        a built dataset's `data/object_pose` has (the env state's actors, sorted by name, table
+        excluded), so that the state-only diagnostic policy reads at run time what it trained on."""
+        actors = self.get_state_dict()["actors"]
+        return torch.cat([actors[name][:, :7] for name in sorted(actors) if name != "table"], dim=-1)
+
     def task_actors(self) -> dict[str, Actor]:
         """The task's movable objects by name (subclass hook)."""
         raise NotImplementedError

@@ -27,6 +27,7 @@ from statistics import fmean
 import tyro
 
 from clsdp.atomic import atomic_write
+from clsdp.config import DIAGNOSTIC_METHODS
 from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.metrics import (
     ConditionProgress,
@@ -156,6 +157,9 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
     loaded = sorted(loaded, key=lambda item: item[0].as_posix())
     by_method: dict[str, dict[str, tuple[str, EvalResults]]] = {}
     for path, results in loaded:
+        if results.method in DIAGNOSTIC_METHODS:
+            raise ReportError(f"{path}: method {results.method!r} reads privileged simulator state (a diagnostic); "
+                              "it does not belong in the tables")
         if results.seed_split != "eval":
             raise ReportError(f"{path}: evaluated on {results.seed_split} (training) seeds, a diagnostic that "
                               "does not belong in the tables; evaluate on the evaluation seeds")

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from clsdp.constants import ACTION_DIM, INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, agent_uid
+from clsdp.constants import ACTION_DIM, INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_OBJECT_POSE, agent_uid
 from clsdp.data.images import resize_frames
 from clsdp.models.policy import ChunkedPolicy
 
@@ -45,9 +45,11 @@ class Team(ABC):
 class DecentralizedTeam(Team):
     """N independent policies; policy i sees only agent i's local observation."""
 
+    allowed_keys: tuple[str, ...] = LOCAL_OBS_KEYS
+
     def __init__(self, policies: list[ChunkedPolicy]) -> None:
         for i, policy in enumerate(policies):
-            extra = set(policy.observation_keys) - set(LOCAL_OBS_KEYS)
+            extra = set(policy.observation_keys) - set(self.allowed_keys)
             if extra:
                 raise ValueError(f"policy of {agent_uid(i)} asks for non-local observation keys {sorted(extra)}")
         self.policies = policies
@@ -66,7 +68,7 @@ class DecentralizedTeam(Team):
             OBS_STATE: local[OBS_STATE].float().cpu(),
             INSTRUCTION: list(local[INSTRUCTION]),
         }
-        return {k: view[k] for k in policy.observation_keys}
+        return {k: view[k] for k in policy.observation_keys if k in view}
 
     @torch.no_grad()
     def act(self, env: Any, obs: dict, generators: list[torch.Generator]) -> dict[str, np.ndarray]:
@@ -77,6 +79,31 @@ class DecentralizedTeam(Team):
 
     def parameter_count(self) -> int:
         return sum(sum(p.numel() for p in policy.model.parameters()) for policy in self.policies)
+
+
+class PrivilegedStateTeam(DecentralizedTeam):
+    """The state-only diagnostic: per-agent policies that also read every object's privileged pose.
+
+    Not decentralized (the poses come from the simulator), so never part of a method comparison.
+    """
+
+    allowed_keys = (*LOCAL_OBS_KEYS, PRIV_OBJECT_POSE)
+
+    def local_view(self, env: Any, obs: dict, agent_index: int) -> dict:
+        view = super().local_view(env, obs, agent_index)
+        if PRIV_OBJECT_POSE in self.policies[agent_index].observation_keys:
+            view[PRIV_OBJECT_POSE] = env.unwrapped.recorded_object_poses().float().cpu()
+        return view
+
+
+def team_for(policies: list[ChunkedPolicy] | ChunkedPolicy, num_agents: int) -> Team:
+    """The team that runs `policies`: centralized for one policy, privileged-state when a policy
+    reads object poses, decentralized otherwise."""
+    if not isinstance(policies, list):
+        return CentralizedTeam(policies, num_agents)
+    if any(PRIV_OBJECT_POSE in p.observation_keys for p in policies):
+        return PrivilegedStateTeam(policies)
+    return DecentralizedTeam(policies)
 
 
 class CentralizedTeam(Team):

@@ -6,9 +6,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from clsdp.config import ExperimentConfig
-from clsdp.evaluation.team import CentralizedTeam, DecentralizedTeam, Team
+from clsdp.evaluation.team import Team, team_for
 
-METHOD_LABELS = {"clsdp": "CLS-DP (ours)", "wo_cls": "Ours w/o CLS", "dp": "DP", "large_dp": "LargeDP"}
+METHOD_LABELS = {"clsdp": "CLS-DP (ours)", "wo_cls": "Ours w/o CLS", "dp": "DP", "large_dp": "LargeDP",
+                 "state_dp": "State-only DP (diagnostic)"}
 
 
 NO_PRIOR = "no prior"
@@ -18,6 +19,8 @@ def encoder_description(cfg: ExperimentConfig) -> str:
     """The prior encoders' name, or, for methods without a prior, the policy's image encoder."""
     if cfg.prior_encoder_name != "none":
         return cfg.prior_encoder_name
+    if cfg.action_expert.observation == "state":
+        return f"{NO_PRIOR}; no image: privileged object poses"
     return f"{NO_PRIOR}; image {cfg.action_expert.image_encoder.name}(trained)"
 
 
@@ -35,9 +38,7 @@ class TeamFactory:
         from clsdp.training.checkpoint import load_team_policies
 
         policies = load_team_policies(self.run_dir, self.method, self.num_agents, self.sampler, self.num_inference_steps)
-        if isinstance(policies, list):
-            return DecentralizedTeam(policies)
-        return CentralizedTeam(policies, self.num_agents)
+        return team_for(policies, self.num_agents)
 
     def describe(self) -> dict:
         """Preset, encoder name and parameter counts of the run (loads it, so a bad run fails early)."""

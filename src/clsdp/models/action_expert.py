@@ -18,7 +18,16 @@ from diffusers.utils.torch_utils import randn_tensor
 from torch import nn
 from torch.nn import functional as F
 
-from clsdp.constants import ACTION, ACTION_IS_PAD, INSTRUCTION, OBS_IMAGE, OBS_STATE, PRIOR_LOG_STD, PRIOR_MEAN
+from clsdp.constants import (
+    ACTION,
+    ACTION_IS_PAD,
+    INSTRUCTION,
+    OBS_IMAGE,
+    OBS_STATE,
+    PRIOR_LOG_STD,
+    PRIOR_MEAN,
+    PRIV_OBJECT_POSE,
+)
 from clsdp.data.normalizer import Normalizer
 from clsdp.models.contextualizer import ContextualizerPrior, sample_gaussian
 from clsdp.models.dims import TaskDims
@@ -116,6 +125,10 @@ class ActionExpertConfig:
     """Dimension of z; must equal the contextualizer's."""
     use_latent: bool = True
     """False = the "w/o CLS" ablation: no prior, no cross-attention blocks."""
+    observation: Literal["image", "state"] = "image"
+    """`image`: own camera + own qpos (every method of the paper). `state`: own qpos + the objects'
+    privileged poses instead of the image, a diagnostic that tells a vision problem from a control
+    problem (it reads the simulator's state, so it is neither decentralized nor in any table)."""
 
     def __post_init__(self) -> None:
         levels = len(self.unet.down_dims) - 1
@@ -123,11 +136,18 @@ class ActionExpertConfig:
             raise ValueError(f"horizon={self.dims.horizon} must be divisible by 2**{levels} (U-Net down-samplings)")
         if self.latent_dim <= 0:
             raise ValueError(f"latent_dim must be > 0, got {self.latent_dim}")
+        if self.observation == "state" and (self.use_latent or self.dims.object_pose_dim == 0):
+            raise ValueError("the state-only policy needs dims.object_pose_dim > 0 and use_latent=False")
 
     @property
     def global_cond_dim(self) -> int:
-        """FiLM observation condition: L frames of (image feature + qpos)."""
-        return self.dims.history * (self.image_feature_dim + self.dims.state_dim)
+        """FiLM observation condition: L frames of (image feature or object poses, + qpos)."""
+        return self.dims.history * (self.frame_feature_dim + self.dims.state_dim)
+
+    @property
+    def frame_feature_dim(self) -> int:
+        """Per-frame observation feature: the image feature (F) or the objects' poses (K * 7)."""
+        return self.image_feature_dim if self.observation == "image" else self.dims.object_pose_dim
 
 
 class ActionExpert(nn.Module):
@@ -137,17 +157,21 @@ class ActionExpert(nn.Module):
         super().__init__()
         self.config = cfg
         self.normalizer = normalizer
-        self.image_encoder = ImageFeatureEncoder(cfg.image_encoder, cfg.image_feature_dim, cfg.image_head)
+        self.image_encoder = (ImageFeatureEncoder(cfg.image_encoder, cfg.image_feature_dim, cfg.image_head)
+                              if cfg.observation == "image" else None)
         ctx_dim = cfg.unet.down_dims[0] if cfg.use_latent else None
         self.latent_to_tokens = nn.Linear(cfg.latent_dim, cfg.unet.latent_tokens * ctx_dim) if ctx_dim else None
         self.unet = ConditionalUnet1D(cfg.unet, cfg.dims.action_dim, cfg.global_cond_dim, ctx_dim)
         self.noise_scheduler = make_noise_scheduler(cfg.diffusion, "ddpm")
 
     def global_condition(self, batch: dict) -> torch.Tensor:
-        """OBS_IMAGE (B, L, 3, h, w), OBS_STATE (B, L, d_s) -> (B, L * (F + d_s))."""
-        images = batch[OBS_IMAGE]
-        b, l = images.shape[:2]
-        feats = self.image_encoder(images.flatten(0, 1)).view(b, l, -1)  # (B, L, F)
+        """OBS_IMAGE (B, L, 3, h, w) [or PRIV_OBJECT_POSE (B, L, K * 7)], OBS_STATE (B, L, d_s) -> (B, L * (F + d_s))."""
+        if self.image_encoder is None:
+            feats = self.normalizer.normalize(PRIV_OBJECT_POSE, batch[PRIV_OBJECT_POSE])  # (B, L, K * 7)
+        else:
+            images = batch[OBS_IMAGE]
+            b, l = images.shape[:2]
+            feats = self.image_encoder(images.flatten(0, 1)).view(b, l, -1)  # (B, L, F)
         state = self.normalizer.normalize(OBS_STATE, batch[OBS_STATE])  # (B, L, d_s)
         return torch.cat([feats, state], dim=-1).flatten(1)  # (B, L * (F + d_s))
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from clsdp.constants import ACTION, ACTION_DIM, OBS_STATE, QPOS_DIM
+from clsdp.constants import ACTION, ACTION_DIM, OBS_STATE, PRIV_OBJECT_POSE, QPOS_DIM
 
 
 @dataclass
@@ -30,8 +30,13 @@ class TaskDims:
     """d_a: 7 absolute arm-joint targets + gripper."""
     state_dim: int = QPOS_DIM
     """d_s: measured qpos, 7 arm + 2 fingers."""
+    object_pose_dim: int = 0
+    """K * 7: width of the task objects' recorded poses (0 when the data has none); only the
+    state-only diagnostic policy reads them."""
 
     def __post_init__(self) -> None:
+        if self.object_pose_dim < 0 or self.object_pose_dim % 7:
+            raise ValueError(f"TaskDims.object_pose_dim must be a multiple of 7 (p, q per object), got {self.object_pose_dim}")
         for name in ("num_agents", "history", "horizon", "n_action_steps", "image_size", "action_dim", "state_dim"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"TaskDims.{name} must be > 0, got {getattr(self, name)}")
@@ -48,4 +53,5 @@ class TaskDims:
 
     def normalizer_dims(self) -> dict[str, int]:
         """Keys and widths of the statistics a model's `Normalizer` holds."""
-        return {ACTION: self.action_dim, OBS_STATE: self.state_dim}
+        objects = {PRIV_OBJECT_POSE: self.object_pose_dim} if self.object_pose_dim else {}
+        return {ACTION: self.action_dim, OBS_STATE: self.state_dim, **objects}

@@ -17,7 +17,7 @@ from collections import deque
 import torch
 from torch import nn
 
-from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS
+from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_STATE, PRIV_OBJECT_POSE
 from clsdp.models.action_expert import CLSDPAgent
 from clsdp.models.centralized import JOINT_OBS_KEYS, CentralizedDP, joint_window_to_batch
 from clsdp.models.dims import TaskDims
@@ -76,6 +76,8 @@ class CLSDPPolicy(ChunkedPolicy):
     def __init__(self, agent: CLSDPAgent, sampler: str | None = None, num_inference_steps: int | None = None) -> None:
         super().__init__(agent.expert.config.dims)
         self.agent = agent.eval()
+        if agent.expert.config.observation == "state":  # the diagnostic: privileged poses instead of the image
+            self.observation_keys = (OBS_STATE, PRIV_OBJECT_POSE)
         self.sampler_kw = {"sampler": sampler, "num_inference_steps": num_inference_steps}
 
     @property

@@ -217,7 +217,7 @@ def policy_run_dir(run_root: Path, method: str, agent: int | None = None) -> Pat
     return Path(run_root) / f"agent{agent}" / POLICY_STAGE
 
 
-def _latest_of(run_dir: Path, method: str) -> Path:
+def latest_policy_checkpoint(run_dir: Path, method: str) -> Path:
     """The latest checkpoint of `run_dir`, whose config must record `method`."""
     ckpt = latest_checkpoint(run_dir)
     if ckpt is None:
@@ -240,10 +240,10 @@ def load_team_policies(
     method, agent count or action dim differ from the asked ones.
     """
     if is_centralized(method):
-        ckpt = _latest_of(policy_run_dir(run_dir, method), method)
+        ckpt = latest_policy_checkpoint(policy_run_dir(run_dir, method), method)
         return CentralizedDPPolicy(load_centralized(ckpt, num_agents, action_dim, use_ema), sampler, num_inference_steps)
     return [
-        CLSDPPolicy(load_agent(_latest_of(policy_run_dir(run_dir, method, i), method), num_agents, action_dim, use_ema),
+        CLSDPPolicy(load_agent(latest_policy_checkpoint(policy_run_dir(run_dir, method, i), method), num_agents, action_dim, use_ema),
                     sampler, num_inference_steps)
         for i in range(num_agents)
     ]
@@ -256,7 +256,7 @@ def training_only_parameters(run_dir: Path, method: str, num_agents: int) -> int
         return 0
     total = 0
     for i in range(num_agents):
-        cfg = read_checkpoint_config(_latest_of(policy_run_dir(run_dir, method, i), method))[0]
+        cfg = read_checkpoint_config(latest_policy_checkpoint(policy_run_dir(run_dir, method, i), method))[0]
         check_compatible(cfg, run_dir, num_agents, None)
         with torch.device("meta"):
             modules = (KinematicsEncoder(cfg.contextualizer), KinematicsDecoder(cfg.contextualizer))
@@ -299,3 +299,4 @@ def _splits(make: Any) -> dict[str, Any]:
         except ValueError:
             pass
     return splits
+

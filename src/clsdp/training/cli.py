@@ -32,7 +32,7 @@ from torch.utils.data import Dataset
 
 from clsdp.config import PRESETS, ExperimentConfig, apply_method, apply_overrides, is_centralized
 from clsdp.training.checkpoint import check_compatible, latest_checkpoint, policy_run_dir, read_checkpoint_config
-from clsdp.training.data import dataset_num_agents, make_dataset, make_joint_dataset
+from clsdp.training.data import dataset_num_agents, dataset_object_pose_dim, make_dataset, make_joint_dataset
 from clsdp.training.loop import Stage, make_accelerator, train
 from clsdp.training.prior_cache import PriorCachedDataset
 from clsdp.training.stages import build_stage
@@ -45,8 +45,9 @@ class TrainArgs:
 
     stage: Annotated[Literal["contextualizer", "action-expert"], tyro.conf.Positional]
     """Which stage to train (CLS-DP's stage 2 = action-expert needs stage 1 done)."""
-    method: Literal["clsdp", "wo_cls", "dp", "large_dp"] = "clsdp"
-    """`clsdp`; `wo_cls` (no latent); `dp` / `large_dp` (centralized, joint data). Only `clsdp` has stage 1."""
+    method: Literal["clsdp", "wo_cls", "dp", "large_dp", "state_dp"] = "clsdp"
+    """`clsdp`; `wo_cls` (no latent); `dp` / `large_dp` (centralized, joint data); `state_dp` (diagnostic:
+    privileged object poses instead of the image). Only `clsdp` has stage 1."""
     out: Path = Path("runs/clsdp")
     """Run root; each agent/stage gets <out>/agent<i>/<stage>/."""
     dataset: Path | None = None
@@ -84,9 +85,10 @@ _TRAIN_OVERRIDES = ("steps", "epochs", "batch_size", "lr", "warmup_steps", "chec
                     "seed", "num_workers")
 
 
-def experiment_config(args: TrainArgs, num_agents: int) -> ExperimentConfig:
-    """The preset with the command-line overrides applied to this stage's TrainConfig."""
-    cfg = apply_method(PRESETS[args.preset]().with_dims(num_agents=num_agents), args.method)
+def experiment_config(args: TrainArgs, num_agents: int, object_pose_dim: int = 0) -> ExperimentConfig:
+    """The preset for the task's data, with the command-line overrides applied to this stage's TrainConfig."""
+    dims = PRESETS[args.preset]().with_dims(num_agents=num_agents, object_pose_dim=object_pose_dim)
+    cfg = apply_method(dims, args.method)
     if args.pretrained_path:
         enc = dataclasses.replace(cfg.contextualizer.prior_encoders, pretrained_path=args.pretrained_path)
         cfg = dataclasses.replace(cfg, contextualizer=dataclasses.replace(cfg.contextualizer, prior_encoders=enc))
@@ -144,9 +146,9 @@ def _train_and_summarize(args: TrainArgs, stage: Stage, dataset: Dataset, run_di
     return summary
 
 
-def train_joint(args: TrainArgs, num_agents: int, acc: Accelerator) -> dict:
+def train_joint(args: TrainArgs, num_agents: int, object_pose_dim: int, acc: Accelerator) -> dict:
     """Train the one centralized policy (`dp`, `large_dp`) on the joint windows of all agents."""
-    cfg = experiment_config(args, num_agents)
+    cfg = experiment_config(args, num_agents, object_pose_dim)
     source = None if args.synthetic else args.dataset
     dataset, normalizer = make_joint_dataset(source, cfg.dims, args.synthetic_samples)
     val = None if source is None else _val_split(make_joint_dataset, source, cfg.dims)
@@ -156,9 +158,9 @@ def train_joint(args: TrainArgs, num_agents: int, acc: Accelerator) -> dict:
     return _train_and_summarize(args, stage, dataset, run_dir, cfg, acc, None)
 
 
-def train_agent(args: TrainArgs, agent: int, num_agents: int, acc: Accelerator) -> dict:
+def train_agent(args: TrainArgs, agent: int, num_agents: int, object_pose_dim: int, acc: Accelerator) -> dict:
     """Train `args.stage` for one agent; returns the run summary (also written to summary.json)."""
-    cfg = experiment_config(args, num_agents)
+    cfg = experiment_config(args, num_agents, object_pose_dim)
     source = None if args.synthetic else args.dataset
     dataset, normalizer = make_dataset(source, agent, cfg.dims, args.synthetic_samples)
     val = None if source is None else _val_split(make_dataset, source, agent, cfg.dims)
@@ -188,12 +190,17 @@ def run(argv: list[str]) -> None:
     if is_centralized(args.method) and args.agent != "all":
         raise SystemExit(f"clsdp train: method {args.method!r} is one centralized policy; drop --agent")
     if args.synthetic:
-        num_agents = args.synthetic_agents
+        num_agents, object_pose_dim = args.synthetic_agents, 0
     else:
-        num_agents = dataset_num_agents(make_dataset(args.dataset, 0, PRESETS[args.preset]().dims)[0])
+        first = make_dataset(args.dataset, 0, PRESETS[args.preset]().dims)[0]
+        num_agents, object_pose_dim = dataset_num_agents(first), dataset_object_pose_dim(first)
+    try:
+        cfg = experiment_config(args, num_agents, object_pose_dim)
+    except ValueError as error:
+        raise SystemExit(f"clsdp train: error: {error}") from None
     acc = make_accelerator()
-    if is_centralized(args.method):
-        acc.print(json.dumps(train_joint(args, num_agents, acc)))
+    if is_centralized(cfg.method):
+        acc.print(json.dumps(train_joint(args, num_agents, object_pose_dim, acc)))
         return
     for agent in _agents(args, num_agents):
-        acc.print(json.dumps(train_agent(args, agent, num_agents, acc)))
+        acc.print(json.dumps(train_agent(args, agent, num_agents, object_pose_dim, acc)))

@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 from torch.utils.data import Dataset, Sampler
 
-from clsdp.constants import PRIV_FUTURE_STATES, agent_uid
+from clsdp.constants import PRIV_FUTURE_STATES, PRIV_OBJECT_POSE, agent_uid
 from clsdp.data.normalizer import Normalizer
 from clsdp.models.dims import TaskDims
 from clsdp.training.synthetic import SyntheticAgentDataset, SyntheticJointDataset
@@ -55,6 +55,12 @@ def make_joint_dataset(
 def dataset_num_agents(dataset: Dataset) -> int:
     """N read off the first sample's privileged futures (N, H, d_s)."""
     return int(dataset[0][PRIV_FUTURE_STATES].shape[0])
+
+
+def dataset_object_pose_dim(dataset: Dataset) -> int:
+    """K * 7 read off the first sample's privileged object poses (L, K * 7); 0 when not recorded."""
+    sample = dataset[0]
+    return int(sample[PRIV_OBJECT_POSE].shape[-1]) if PRIV_OBJECT_POSE in sample else 0
 
 
 class EpochBatchSampler(Sampler[list[int]]):

@@ -1,0 +1,90 @@
+"""`clsdp export`: a trained run's deployed policies only, small enough to ship or share.
+
+    clsdp export --checkpoint outputs/liftbarrier_cpu/clsdp --method clsdp --num-agents 2 \
+        --out pretrained/LiftBarrier_clsdp --command "bash scripts/liftbarrier_cpu.sh"
+
+The export keeps the run layout (`clsdp eval --checkpoint <out>` reads it like the run) with each
+policy's latest config.json and EMA weights; frozen pretrained encoders are never in our weights
+(they load from their path), and the optimizer state and raw weights are left behind.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tyro
+
+from clsdp.config import is_centralized
+from clsdp.training.checkpoint import (
+    CONFIG_FILE,
+    EMA_FILE,
+    latest_policy_checkpoint,
+    policy_run_dir,
+    training_only_parameters,
+)
+
+
+DEPLOYMENT_MANIFEST = "deployment.json"
+
+
+def export_deployment(run_root: Path, method: str, num_agents: int, out: Path, provenance: dict[str, Any]) -> Path:
+    """Copy the deployed policies of a run root (latest checkpoint's config.json + EMA weights only)
+    into `out`, in the run layout `load_team_policies` reads, plus a manifest with `provenance`
+    (the command that trained it, the commit, ...). Training state and raw weights are left out.
+
+    The stage-1 kinematics encoder/decoder are training-only and not exported: the manifest keeps
+    their parameter count. Written to a temp folder and renamed into place.
+    """
+    out = Path(out)
+    tmp = out.with_name(f".{out.name}.partial")
+    shutil.rmtree(tmp, ignore_errors=True)
+    agents = [None] if is_centralized(method) else list(range(num_agents))
+    files = {}
+    for agent in agents:
+        run_dir = policy_run_dir(run_root, method, agent)
+        ckpt = latest_policy_checkpoint(run_dir, method)
+        target = tmp / ckpt.relative_to(Path(run_root))
+        target.mkdir(parents=True)
+        for name in (CONFIG_FILE, EMA_FILE):
+            shutil.copy2(ckpt / name, target / name)
+        files[str(run_dir.relative_to(run_root))] = str(ckpt.name)
+    manifest = {"method": method, "num_agents": num_agents, "checkpoints": files,
+                "training_only_parameters": training_only_parameters(run_root, method, num_agents), **provenance}
+    (tmp / DEPLOYMENT_MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+    shutil.rmtree(out, ignore_errors=True)
+    tmp.rename(out)
+    return out
+
+
+@dataclass
+class ExportArgs:
+    """Copy a run's deployed policies (config + EMA weights) into a shippable folder."""
+
+    checkpoint: Path
+    """Run root written by `clsdp train`."""
+    out: Path
+    method: str = "clsdp"
+    num_agents: int = 2
+    command: str = ""
+    """The command that trained the run (recorded in deployment.json)."""
+    camera_height: int = 128
+    """Head-camera size of the demos it was trained on (evaluation must render the same)."""
+    camera_width: int = 128
+
+
+def run(argv: list[str]) -> None:
+    from clsdp.evaluation.commands import git_commit
+
+    args = tyro.cli(ExportArgs, args=argv, prog="clsdp export")
+    try:
+        out = export_deployment(args.checkpoint, args.method, args.num_agents, args.out,
+                                {"trained_by": args.command, "commit": git_commit(), "source": str(args.checkpoint),
+                                 "camera_hw": [args.camera_height, args.camera_width]})
+    except (ValueError, FileNotFoundError) as error:
+        raise SystemExit(f"clsdp export: error: {error}") from None
+    size = sum(f.stat().st_size for f in out.rglob("*") if f.is_file())
+    print(f"wrote {out} ({size / 1e6:.1f} MB)")
