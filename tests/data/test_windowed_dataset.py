@@ -20,13 +20,14 @@ from clsdp.constants import (
     OBS_STATE,
     PRIV_FUTURE_IS_PAD,
     PRIV_FUTURE_STATES,
+    PRIV_OBJECT_POSE,
 )
 from clsdp.data.dataset import JointWindowedDataset, WindowedAgentDataset
 from clsdp.data.testing import fake_pixel, fake_value
 
 AGENT_KEYS = {
     OBS_IMAGE, OBS_STATE, INSTRUCTION, INSTRUCTION_ID, ACTION, ACTION_IS_PAD,
-    PRIV_FUTURE_STATES, PRIV_FUTURE_IS_PAD, AGENT_ID,
+    PRIV_FUTURE_STATES, PRIV_FUTURE_IS_PAD, AGENT_ID, PRIV_OBJECT_POSE,
 }  # fmt: skip
 
 
@@ -43,6 +44,7 @@ def test_batch_has_the_documented_shapes_and_dtypes(build: Callable[..., Path]) 
         ACTION_IS_PAD: ((4, 8), torch.bool),
         PRIV_FUTURE_STATES: ((4, 2, 8, 9), torch.float32),
         PRIV_FUTURE_IS_PAD: ((4, 8), torch.bool),
+        PRIV_OBJECT_POSE: ((4, 3, 7), torch.float32),  # the fixture records one object, "barrier"
         AGENT_ID: ((4,), torch.int64),
     }
     for key, (shape, dtype) in expected.items():
