@@ -82,7 +82,7 @@ def run(argv: list[str]) -> None:
     args = tyro.cli(ExportArgs, args=argv, prog="clsdp export")
     try:
         out = export_deployment(args.checkpoint, args.method, args.num_agents, args.out,
-                                {"trained_by": args.command, "commit": git_commit(), "source": str(args.checkpoint),
+                                {"trained_by": args.command, "exported_at_commit": git_commit(), "source": str(args.checkpoint),
                                  "camera_hw": [args.camera_height, args.camera_width]})
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"clsdp export: error: {error}") from None
