@@ -6,7 +6,7 @@
 # Every step is skipped when its output is complete, and training resumes from its last
 # checkpoint, so a killed run continues where it stopped. Per-agent trainings run side by side,
 # one process (one thread) per core. Writes docs/results/liftbarrier_cpu/ (results files,
-# open-loop figures, learning curves) and docs/results/liftbarrier_cpu_report.{md,json,png}.
+# open-loop figures, learning curves, every run's metrics.jsonl) and docs/results/liftbarrier_cpu_report.{md,json,png}.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 CLSDP=.venv/bin/clsdp
@@ -71,4 +71,7 @@ stamp "report"
 $CLSDP diagnose curves --runs "$OUT/clsdp" "$OUT/wo_cls" "$OUT/dp" --out "$RESULTS/learning_curves"
 $CLSDP report --results "$RESULTS" --out docs/results/liftbarrier_cpu_report
 cp "$OUT/logs/timeline.txt" "$RESULTS/timeline.txt"
+for f in "$OUT"/*/*/*/metrics.jsonl; do  # every run's logged training and validation scalars
+  rel=${f#"$OUT"/}; mkdir -p "$RESULTS/metrics/$(dirname "$rel")"; cp "$f" "$RESULTS/metrics/$rel"
+done
 stamp "done"
