@@ -79,7 +79,7 @@ def quickstart(args: QuickstartArgs) -> dict[str, Path]:
     timings["evaluation"] = time.perf_counter() - start - sum(timings.values())
     report = args.out / "report"
     make_report([results_path.parent], report, command=f"clsdp report --results {results_path.parent} --out {report}")
-    outputs = {"report": report.with_suffix(".md"), "video_dir": results_path.parent / "videos",
+    outputs = {"report": report.with_suffix(".md"), "video_dir": results_path.parent / "videos" / results_path.stem,
                "results": results_path, "runs": runs}
     pretrained = args.pretrained or PRETRAINED_DIR / f"{spec.name}_clsdp"
     if args.pretrained_episodes and (pretrained / DEPLOYMENT_MANIFEST).is_file():
@@ -100,7 +100,7 @@ def evaluate_pretrained(folder: Path, task: str, args: QuickstartArgs) -> Path:
     ))
     wins = sum(e.success_once for e in results.episodes)
     print(f"shipped {results.method_label} team ({folder}): {wins}/{len(results.episodes)} held-out episodes "
-          f"succeed; video in {path.parent / 'videos'}")
+          f"succeed; video in {path.parent / 'videos' / path.stem}")
     return path
 
 

@@ -83,7 +83,7 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     settings = RolloutSettings(
         task=spec.name, team_factory=factory, camera_hw=(args.camera_height, args.camera_width),
         instruction_split=instruction_split, max_steps=args.max_steps,
-        video_dir=out.parent / "videos" if args.video_episodes else None,
+        video_dir=out.parent / "videos" / out.stem if args.video_episodes else None,
         video_seeds=tuple(seeds[i] for i in args.video_episodes),
     )
     episodes = evaluate(settings, seeds, args.workers)
