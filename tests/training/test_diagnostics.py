@@ -100,3 +100,20 @@ def test_prior_cache_holds_the_prior_of_each_current_frame(store: Path, tiny_cfg
         mu, log_std = prior(item["observation.image"][-1:], [item["instruction"]])
     assert torch.allclose(item[PRIOR_MEAN], mu[0], atol=1e-5) and torch.allclose(item[PRIOR_LOG_STD], log_std[0], atol=1e-5)
     assert cached.episodes == ds.episodes and np.array_equal(cached.steps, ds.steps)
+
+
+def test_latent_from_the_prior_mean_removes_the_sampling_noise(store: Path, tiny_cfg: ExperimentConfig) -> None:
+    from torch.utils.data import default_collate
+
+    from clsdp.models.action_expert import ActionExpert, CLSDPAgent
+
+    ds, normalizer = make_dataset(store, 0, tiny_cfg.dims)
+    prior = ContextualizerPrior(tiny_cfg.contextualizer).eval()
+    agent = CLSDPAgent(ActionExpert(tiny_cfg.action_expert, normalizer), prior).eval()
+    batch = default_collate([ds[0], ds[5]])
+    sampled = agent.sample_latent(batch, torch.Generator().manual_seed(0))
+    agent.latent_from = "mean"
+    mean = agent.sample_latent(batch, torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        mu, _ = prior(batch["observation.image"][:, -1], batch["instruction"])
+    assert torch.allclose(mean, mu) and not torch.allclose(sampled, mu)

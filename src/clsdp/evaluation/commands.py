@@ -49,6 +49,8 @@ class EvalArgs:
     sampler: str | None = None
     """ddpm (default: the checkpoint's) or ddim."""
     num_inference_steps: int | None = None
+    latent_from: Literal["sample", "mean"] = "sample"
+    """CLS-DP: z sampled from each agent's prior (the method), or the prior's mean (an analysis)."""
     camera_height: int = 240
     """Must match the demos the policy was trained on."""
     camera_width: int = 320
@@ -72,7 +74,8 @@ def git_commit() -> str:
 def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     """Evaluate and write the results file; return (path, results)."""
     spec = task_spec(args.task)
-    factory = TeamFactory(args.checkpoint, args.method, spec.num_agents, args.sampler, args.num_inference_steps)
+    factory = TeamFactory(args.checkpoint, args.method, spec.num_agents, args.sampler, args.num_inference_steps,
+                          args.latent_from)
     info = factory.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
     seeds = eval_seeds(args.episodes, args.seed_offset) if args.seed_split == "eval" else \
         list(range(args.seed_offset, args.seed_offset + args.episodes))

@@ -33,11 +33,15 @@ class TeamFactory:
     num_agents: int
     sampler: str | None = None
     num_inference_steps: int | None = None
+    latent_from: str = "sample"
+    """CLS-DP only: z sampled from the prior (the method) or its mean (an analysis)."""
 
     def __call__(self) -> Team:
         from clsdp.training.checkpoint import load_team_policies
 
         policies = load_team_policies(self.run_dir, self.method, self.num_agents, self.sampler, self.num_inference_steps)
+        for policy in policies if isinstance(policies, list) else []:
+            policy.agent.latent_from = self.latent_from
         return team_for(policies, self.num_agents)
 
     def describe(self) -> dict:

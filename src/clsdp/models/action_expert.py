@@ -215,6 +215,8 @@ class CLSDPAgent(nn.Module):
             raise ValueError("a prior is needed exactly when ActionExpertConfig.use_latent is True")
         self.expert = expert
         self.prior = prior
+        self.latent_from: Literal["sample", "mean"] = "sample"
+        """Deployment: z sampled from the prior (the method), or its mean (an analysis of the sampling noise)."""
         if prior is not None:
             prior.requires_grad_(False)
 
@@ -235,8 +237,10 @@ class CLSDPAgent(nn.Module):
             return None
         with torch.no_grad():
             if PRIOR_MEAN in batch:
-                return sample_gaussian(batch[PRIOR_MEAN], batch[PRIOR_LOG_STD], generator)
-            return self.prior.sample(batch[OBS_IMAGE][:, -1], batch[INSTRUCTION], generator)
+                mu, log_std = batch[PRIOR_MEAN], batch[PRIOR_LOG_STD]
+            else:
+                mu, log_std = self.prior(batch[OBS_IMAGE][:, -1], batch[INSTRUCTION])
+            return mu if self.latent_from == "mean" else sample_gaussian(mu, log_std, generator)
 
     def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
         loss = self.expert.compute_loss(batch, self.sample_latent(batch))
