@@ -105,6 +105,7 @@ def test_spatial_softmax_returns_expected_keypoint_coordinates() -> None:
 
 
 def test_random_shift_moves_images_only_in_training() -> None:
+    torch.manual_seed(0)  # the shifts are random: pin them
     images = torch.rand(4, 3, 16, 16)
     shifted = random_shift(images, 2)
     assert shifted.shape == images.shape and not torch.equal(shifted, images)

@@ -72,11 +72,15 @@ def window_errors(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor
     return arm_err, grip_err
 
 
+def steps_in_episode(dataset: Dataset) -> np.ndarray:
+    """(S,) each sample's step counted from its episode's start."""
+    return np.asarray(dataset.steps) - dataset.sample_episode_starts
+
+
 def strided_indices(dataset: Dataset, episodes: list[int] | None, stride: int) -> list[int]:
     """Dataset indices of every `stride`-th step (from each episode's start) of `episodes` (None = all)."""
     owner = np.asarray(dataset.step_episode)
-    offset = np.asarray(dataset.steps) - dataset.sample_episode_starts
-    keep = offset % stride == 0
+    keep = steps_in_episode(dataset) % stride == 0
     if episodes is not None:
         keep &= np.isin(owner, episodes)
     return np.flatnonzero(keep).tolist()
@@ -94,6 +98,7 @@ def open_loop_error(
     was_training = model.training
     model.eval()
     indices = strided_indices(dataset, episodes, dims.n_action_steps)
+    local_steps = steps_in_episode(dataset)
     generator = torch.Generator().manual_seed(seed)
     device = next(model.parameters()).device
     arm_errs, grip_errs, per_episode = [], [], {}
@@ -108,21 +113,22 @@ def open_loop_error(
         arm_errs.append(arm)
         grip_errs.append(grip)
         for j, i in enumerate(chunk):
-            _stitch(per_episode, dataset, i, pred[j], target[j], is_pad[j], dims)
+            episode = per_episode.setdefault(int(dataset.step_episode[i]), {"steps": [], "predicted": [], "recorded": []})
+            _stitch(episode, int(local_steps[i]), pred[j], target[j], is_pad[j], dims)
     model.train(was_training)
-    cat = lambda xs: torch.cat(xs).numpy() if xs else np.zeros(0)  # noqa: E731
     episodes_np = {e: {k: np.asarray(v) for k, v in d.items()} for e, d in per_episode.items()}
-    return OpenLoopResult(cat(arm_errs), cat(grip_errs), episodes_np)
+    return OpenLoopResult(_concat(arm_errs), _concat(grip_errs), episodes_np)
 
 
-def _stitch(per_episode: dict, dataset: Dataset, index: int, pred: torch.Tensor, target: torch.Tensor,
-            is_pad: torch.Tensor, dims: TaskDims) -> None:
-    """Append the executed, non-padded slice of one window to its episode's trajectories."""
-    episode = int(dataset.step_episode[index])
-    t = int(dataset.steps[index]) - int(dataset.sample_episode_starts[index])
+def _concat(parts: list[torch.Tensor]) -> np.ndarray:
+    return torch.cat(parts).numpy() if parts else np.zeros(0)
+
+
+def _stitch(d: dict[str, list], t: int, pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor,
+            dims: TaskDims) -> None:
+    """Append the executed, non-padded slice of the window at episode step t to the episode's trajectories."""
     sl = dims.executed_slice
     valid = ~is_pad[sl].bool()
-    d = per_episode.setdefault(episode, {"steps": [], "predicted": [], "recorded": []})
     d["steps"].extend((t + np.arange(dims.n_action_steps))[valid.numpy()].tolist())
     d["predicted"].extend(pred[sl][valid].numpy())
     d["recorded"].extend(target[sl][valid].numpy())

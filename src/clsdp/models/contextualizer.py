@@ -154,12 +154,6 @@ class ContextualizerPrior(nn.Module):
         mu, logsig = self.head(pooled).chunk(2, dim=-1)  # (B, Z) each
         return (mu, logsig, maps) if return_attention else (mu, logsig)
 
-    def sample(
-        self, image: torch.Tensor, instructions: list[str], generator: torch.Generator | None = None
-    ) -> torch.Tensor:
-        """z ~ p(z | o_t, l): (B, Z)."""
-        return sample_gaussian(*self(image, instructions), generator)
-
 
 class KinematicsEncoder(nn.Module):
     """All agents' futures (B, N, H, d_s) normalized + pad mask (B, H) -> mu_E, log sigma_E (B, Z)."""
