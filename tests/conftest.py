@@ -10,9 +10,8 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from helpers.tiny import save_tiny_bert, tiny_config  # noqa: E402
-
 from clsdp.config import ExperimentConfig  # noqa: E402
+from helpers.tiny import save_tiny_bert, tiny_config  # noqa: E402
 
 # The CPU is small and shared: one intra-op thread avoids OpenMP oversubscription (6x faster here).
 torch.set_num_threads(1)

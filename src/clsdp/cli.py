@@ -1,8 +1,8 @@
-"""The single `clsdp` entry point.
+"""The single `clsdp` entry point: one table from command to the function that runs it.
 
-Each sub-command group lives in its own module and is imported only when used, so that
-`clsdp --help` stays fast (ManiSkill and torch take seconds to import). A group module exposes
-`run(argv: list[str]) -> None`, usually a thin tyro layer over library functions.
+Every command is a function `name_command(argv)` in its package's `commands.py`, a thin tyro
+layer over library functions; the module is imported only when its command runs, so that
+`clsdp --help` stays fast (ManiSkill and torch take seconds to import).
 
     clsdp                      # list the commands and the registered tasks
     clsdp <command> --help     # options of one command
@@ -12,47 +12,89 @@ from __future__ import annotations
 
 import importlib
 import sys
+from typing import NamedTuple
 
-COMMANDS: dict[str, tuple[str, str]] = {
-    "quickstart": ("clsdp.quickstart", "The whole slice at a tiny preset: demos, data, training, evaluation, report."),
-    "tasks": ("clsdp.envs.commands", "List the registered RoboFactory tasks."),
-    "rollout": ("clsdp.envs.rollout", "Run a short rollout; write a video and every agent's camera."),
-    "render-compare": ("clsdp.envs.render_compare", "Picture of one scene with stock vs fast Panda meshes."),
-    "data": ("clsdp.data.commands", "Build the zarr training dataset from ManiSkill demo files (h5 + json)."),
-    "demos": ("clsdp.experts.commands", "Generate expert demos (ManiSkill h5 + json); `demos report` rates the experts."),
-    "eval": ("clsdp.evaluation.commands", "Evaluate a trained team on the fixed evaluation seeds (JSON + videos)."),
-    "bench": ("clsdp.bench", "Benchmarks: env stepping (fast vs stock render), training, inference."),
-    "train": ("clsdp.training.cli", "Train CLS-DP stage 1 (contextualizer) or 2 (action-expert) per agent."),
-    "diagnose": ("clsdp.diagnostics.commands", "Learning diagnostics: open-loop action error of a trained run on its demos."),
-    "export": ("clsdp.training.export", "Copy a trained run's deployed policies (config + EMA weights) to ship them."),
-    "info": ("clsdp.info", "Parameter counts per module of the CLS-DP models for each preset."),
-    "report": ("clsdp.evaluation.report", "Table II / III (markdown, JSON, plot) from evaluation results files."),
+
+class Command(NamedTuple):
+    target: str
+    """`module:function`; the function takes the remaining argv."""
+    summary: str
+
+
+COMMANDS: dict[str, Command] = {
+    "quickstart": Command("clsdp.commands:quickstart_command",
+                          "The whole slice at a tiny preset: demos, data, training, evaluation, report."),
+    "tasks": Command("clsdp.envs.commands:tasks_command", "List the registered RoboFactory tasks."),
+    "rollout": Command("clsdp.envs.commands:rollout_command", "Run a short rollout; write a video and every agent's camera."),
+    "render-compare": Command("clsdp.envs.commands:render_compare_command",
+                              "Picture of one scene with stock vs fast Panda meshes."),
+    "demos": Command("clsdp.experts.commands:demos_command", "Generate expert demos (ManiSkill h5 + json)."),
+    "demos report": Command("clsdp.experts.commands:report_command", "Success rate and duration of every task's expert."),
+    "data build": Command("clsdp.data.commands:build_command",
+                          "Build the zarr training dataset from ManiSkill demo files (h5 + json)."),
+    "train": Command("clsdp.training.commands:train_command",
+                     "Train a method's stage per agent (CLS-DP: contextualizer, then action-expert) or its joint policy."),
+    "export": Command("clsdp.runs.commands:export_command",
+                      "Copy a trained run's deployed policies (config + EMA weights) to ship them."),
+    "eval": Command("clsdp.evaluation.commands:eval_command",
+                    "Evaluate a trained team on the fixed evaluation seeds (JSON + videos)."),
+    "report": Command("clsdp.evaluation.commands:report_command",
+                      "Table II / III (markdown, JSON, plot) from evaluation results files."),
+    "diagnose open-loop": Command("clsdp.diagnostics.commands:open_loop_command",
+                                  "Open-loop action error of a trained run on its demos."),
+    "diagnose curves": Command("clsdp.diagnostics.commands:curves_command",
+                               "Learning curves (open-loop error against training steps) from metrics.jsonl."),
+    "bench env": Command("clsdp.bench.commands:env_command", "Median ms per env step, fast vs stock Panda meshes."),
+    "bench train": Command("clsdp.bench.commands:train_command",
+                           "Stage-2 training samples/s and one agent's ms per chunk (DDPM-K, DDIM)."),
+    "bench latency": Command("clsdp.bench.commands:latency_command",
+                             "Per-agent ms per action chunk, CLS-DP vs centralized DP, N = 2..8."),
+    "bench demos": Command("clsdp.bench.commands:demos_command",
+                           "Expert demos per minute (rendered and recorded) with 1 and 2 workers."),
+    "info": Command("clsdp.commands:info_command", "Parameter counts per module of every method for each preset."),
 }
-"""Command name -> (module with a `run(argv)` function, one-line summary)."""
+"""Command words -> the function that runs it. A two-word name is a sub-command of a group."""
 
 
-def _print_overview() -> None:
+def _print_overview(group: str | None = None) -> None:
     from clsdp.envs.registry import TASK_SPECS
 
-    print("usage: clsdp <command> [options]\n\ncommands:")
-    for name, (_, summary) in COMMANDS.items():
-        print(f"  {name:<12} {summary}")
-    print("\ntasks:")
-    for spec in TASK_SPECS.values():
-        print(f"  {spec.env_id:<26} {spec.num_agents} agents, {spec.max_episode_steps} steps")
+    names = [n for n in COMMANDS if group is None or n == group or n.startswith(group + " ")]
+    print(f"usage: clsdp {group or '<command>'} [options]\n\ncommands:")
+    for name in names:
+        print(f"  {name:<20} {COMMANDS[name].summary}")
+    if group is None:
+        print("\ntasks:")
+        for spec in TASK_SPECS.values():
+            print(f"  {spec.env_id:<26} {spec.num_agents} agents, {spec.max_episode_steps} steps")
+
+
+def resolve(argv: list[str]) -> tuple[str | None, list[str]]:
+    """(command name, its argv): the longest command name that the first words of `argv` spell."""
+    for words in (2, 1):
+        name = " ".join(argv[:words])
+        if len(argv) >= words and name in COMMANDS:
+            return name, argv[words:]
+    return None, argv
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Dispatch `clsdp <command> ...` to the command's module."""
+    """Dispatch `clsdp <command> ...` to the command's function."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv or argv[0] in ("-h", "--help"):
         _print_overview()
         return
-    name, rest = argv[0], argv[1:]
-    if name not in COMMANDS:
-        sys.exit(f"clsdp: unknown command {name!r}; choose one of: {', '.join(COMMANDS)}")
-    module = importlib.import_module(COMMANDS[name][0])
-    module.run(rest)
+    name, rest = resolve(argv)
+    if name is None:
+        groups = {n.split()[0] for n in COMMANDS if " " in n}
+        if argv[0] in groups:
+            _print_overview(argv[0])
+            if len(argv) > 1 and argv[1] not in ("-h", "--help"):
+                sys.exit(f"clsdp {argv[0]}: unknown sub-command {argv[1]!r}")
+            return
+        sys.exit(f"clsdp: unknown command {argv[0]!r}; choose one of: {', '.join(dict.fromkeys(n.split()[0] for n in COMMANDS))}")
+    module, function = COMMANDS[name].target.split(":")
+    getattr(importlib.import_module(module), function)(rest)
 
 
 if __name__ == "__main__":

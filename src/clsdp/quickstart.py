@@ -18,15 +18,15 @@ import json
 import time
 from pathlib import Path
 
-import tyro
-
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.envs.registry import task_spec
-from clsdp.evaluation.commands import EvalArgs, run_evaluation
+from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
 from clsdp.evaluation.report import make_report
 from clsdp.experts.demos import DemoConfig, generate_demos
-from clsdp.training.export import DEPLOYMENT_MANIFEST
-from clsdp.training import cli as train_cli
+from clsdp.methods import DEFAULT_METHOD, get_method
+from clsdp.runs.export import DEPLOYMENT_MANIFEST
+from clsdp.runs.layout import stage_run_dir
+from clsdp.training.train import TrainJob, run_training
 
 PRETRAINED_DIR = Path(__file__).resolve().parents[2] / "pretrained"
 """Shipped deployment folders (`clsdp export`) in a source checkout: <task>_clsdp/."""
@@ -66,22 +66,23 @@ def quickstart(args: QuickstartArgs) -> dict[str, Path]:
     dataset = args.out / f"{spec.name}.zarr"
     build_dataset(BuildConfig(demos=[demos.task_dir], out=dataset, image_size=args.image_size, overwrite=True))
     runs = args.out / "runs" / spec.name
-    for stage, steps in (("contextualizer", args.stage1_steps), ("action-expert", args.stage2_steps)):
-        resume = ["--resume"] if (runs / "agent0" / stage).exists() else []
-        train_cli.run([stage, "--dataset", str(dataset), "--out", str(runs), "--preset", "cpu",
-                       "--steps", str(steps), "--checkpoint-every", str(steps), *resume])
+    method = get_method(DEFAULT_METHOD)
+    for stage, steps in zip(method.stages, (args.stage1_steps, args.stage2_steps), strict=True):
+        resume = stage_run_dir(runs, method, stage, agent=0).exists()
+        run_training(TrainJob(stage=stage, method=method.name, dataset=dataset, out=runs, preset="cpu", steps=steps,
+                              checkpoint_every=steps, resume=resume))
         timings[stage] = time.perf_counter() - start - sum(timings.values())
     results_path, _ = run_evaluation(EvalArgs(
-        task=spec.name, checkpoint=runs, method="clsdp", episodes=args.eval_episodes, workers=args.workers,
+        task=spec.name, checkpoint=runs, method=method.name, episodes=args.eval_episodes, workers=args.workers,
         sampler="ddim", num_inference_steps=args.ddim_steps, camera_height=args.camera_size,
-        camera_width=args.camera_size, out=args.out / "results" / f"{spec.name}_clsdp.json", video_episodes=(0,),
+        camera_width=args.camera_size, out=args.out / "results" / f"{spec.name}_{method.name}.json", video_episodes=(0,),
     ))
     timings["evaluation"] = time.perf_counter() - start - sum(timings.values())
     report = args.out / "report"
     make_report([results_path.parent], report, command=f"clsdp report --results {results_path.parent} --out {report}")
     outputs = {"report": report.with_suffix(".md"), "video_dir": results_path.parent / "videos" / results_path.stem,
                "results": results_path, "runs": runs}
-    pretrained = args.pretrained or PRETRAINED_DIR / f"{spec.name}_clsdp"
+    pretrained = args.pretrained or PRETRAINED_DIR / f"{spec.name}_{method.name}"
     if args.pretrained_episodes and (pretrained / DEPLOYMENT_MANIFEST).is_file():
         outputs["pretrained_results"] = evaluate_pretrained(pretrained, spec.name, args)
         timings["pretrained evaluation"] = time.perf_counter() - start - sum(timings.values())
@@ -102,11 +103,3 @@ def evaluate_pretrained(folder: Path, task: str, args: QuickstartArgs) -> Path:
     print(f"shipped {results.method_label} team ({folder}): {wins}/{len(results.episodes)} held-out episodes "
           f"succeed; video in {path.parent / 'videos' / path.stem}")
     return path
-
-
-def run(argv: list[str]) -> None:
-    outputs = quickstart(tyro.cli(QuickstartArgs, args=argv, prog="clsdp quickstart"))
-    print((outputs["report"]).read_text())
-    for name, path in outputs.items():
-        print(f"{name:<10} {path}")
-    print("(tiny preset: these success rates are not meaningful results; `pretrained_results` is the shipped team)")

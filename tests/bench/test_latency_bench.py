@@ -4,7 +4,6 @@ import json
 
 import pytest
 
-from clsdp.bench import BENCHMARKS
 from clsdp.bench.latency import run_latency
 from clsdp.config import ExperimentConfig
 
@@ -23,13 +22,8 @@ def test_latency_bench_reports_both_methods_per_agent_count(tiny_cfg: Experiment
     assert set(out["per_agent_ratio_N3_over_N2"]) == {"clsdp", "dp"}
 
 
-def test_bench_registry_has_train_and_latency() -> None:
-    assert BENCHMARKS["latency"][0] == "clsdp.bench.latency"
-    assert BENCHMARKS["train"][0] == "clsdp.bench.train"
-
-
 def test_bench_train_prints_json(capsys: pytest.CaptureFixture[str]) -> None:
-    from clsdp.bench.train import run
+    from clsdp.bench.commands import train_command as run
 
     run(["--batch-size", "2", "--train-steps", "1", "--warmup-steps", "0", "--ddim-steps", "2", "--repeats", "1", "--json"])
     out = json.loads(capsys.readouterr().out)

@@ -13,7 +13,7 @@ import pytest
 
 from clsdp.constants import agent_camera
 from clsdp.data.build import BuildConfig, build_dataset
-from clsdp.data.testing import write_demo_file
+from helpers.demo_files import write_demo_file
 
 IMAGE_SIZE = 8
 """Stored image side in the tests (the fixture records 12 x 16 frames)."""

@@ -16,9 +16,9 @@ from clsdp.constants import ACTION, OBS_STATE, PRIV_FUTURE_STATES
 from clsdp.data import build as build_module
 from clsdp.data.build import BuildConfig, BuildError, build_dataset, split_episodes
 from clsdp.data.demo_files import DemoFileError
-from clsdp.data.normalizer import Normalizer
 from clsdp.data.store import DatasetStore, normalizer_path
-from clsdp.data.testing import fake_pixel, fake_value, write_demo_file
+from clsdp.normalizer import Normalizer
+from helpers.demo_files import fake_pixel, fake_value, write_demo_file
 
 
 def test_store_holds_first_T_observations_and_actions(build: Callable[..., Path], demo_h5: Path) -> None:
@@ -139,7 +139,7 @@ def test_mixed_tasks_are_refused(tmp_path: Path, demo_h5: Path) -> None:
 
 def test_conflicting_instruction_ids_are_refused(tmp_path: Path) -> None:
     a = write_demo_file(tmp_path, "a", steps=(3,), instructions=[(0, "lift it")])
-    b = write_demo_file(tmp_path, "b", steps=(3,), instructions=[(0, "raise it")])
+    b = write_demo_file(tmp_path, "b", steps=(3,), instructions=[(0, "raise it")], first_episode=1)
     with pytest.raises(DemoFileError, match="instruction_id 0 is 'raise it' here but 'lift it'"):
         build_dataset(BuildConfig(demos=(a, b), out=tmp_path / "d.zarr", image_size=8, val_ratio=0))
 

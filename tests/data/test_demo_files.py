@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from clsdp.data.demo_files import DemoFileError, find_demo_files, inspect_demo_file, read_episodes
-from clsdp.data.testing import fake_pixel, fake_value, write_demo_file
+from helpers.demo_files import fake_pixel, fake_value, write_demo_file
 
 
 def test_inspect_reads_the_recorded_layout(demo_h5: Path) -> None:

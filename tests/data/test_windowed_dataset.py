@@ -23,7 +23,7 @@ from clsdp.constants import (
     PRIV_OBJECT_POSE,
 )
 from clsdp.data.dataset import JointWindowedDataset, WindowedAgentDataset
-from clsdp.data.testing import fake_pixel, fake_value
+from helpers.demo_files import fake_pixel, fake_value
 
 AGENT_KEYS = {
     OBS_IMAGE, OBS_STATE, INSTRUCTION, INSTRUCTION_ID, ACTION, ACTION_IS_PAD,

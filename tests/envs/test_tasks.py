@@ -100,7 +100,7 @@ def test_different_seeds_give_different_layouts_within_ranges(task):
             x, y = state[f"pose/{actor}"][0, :2].tolist()
             assert x0 - 1e-5 <= x <= x1 + 1e-5 and y0 - 1e-5 <= y <= y1 + 1e-5, (actor, x, y)
         layouts.append(torch.cat([v for k, v in sorted(state.items()) if k.startswith("pose/")], dim=1))
-    assert len({tuple(l.flatten().tolist()) for l in layouts}) == len(layouts)
+    assert len({tuple(layout.flatten().tolist()) for layout in layouts}) == len(layouts)
     env.close()
 
 

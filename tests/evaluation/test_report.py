@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.evaluation.report import method_order, run
+from clsdp.evaluation.commands import report_command as run
+from clsdp.evaluation.report import method_order
 from clsdp.evaluation.results import (
     SCHEMA,
     EvalResults,

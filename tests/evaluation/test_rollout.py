@@ -9,22 +9,22 @@ import h5py
 import numpy as np
 import pytest
 import torch
-from helpers.tiny import save_tiny_bert, tiny_config
 
+from clsdp.config.dims import TaskDims
 from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.envs.make import make_env
 from clsdp.evaluation.rollout import RolloutSettings, evaluate, run_episode
-from clsdp.evaluation.team import DecentralizedTeam, to_policy_image
-from clsdp.evaluation.team_factory import TeamFactory
 from clsdp.experts.demos import DemoConfig, generate_demos
-from clsdp.models.dims import TaskDims
+from clsdp.methods.team import DecentralizedTeam, to_policy_image
 from clsdp.models.policy import ChunkedPolicy
+from clsdp.runs.layout import latest_checkpoint
+from clsdp.runs.team import TeamLoader
 from clsdp.seeds import eval_seeds
-from clsdp.training.checkpoint import latest_checkpoint
 from clsdp.training.data import make_dataset
 from clsdp.training.loop import train
 from clsdp.training.stages import build_stage
+from helpers.tiny import save_tiny_bert, tiny_config
 
 CAMERA = (32, 32)
 
@@ -92,7 +92,7 @@ def tiny_run(tmp_path_factory) -> Path:
 
 
 def test_tiny_checkpoint_gives_identical_episodes_with_one_or_two_workers(tiny_run: Path, tmp_path: Path):
-    settings = RolloutSettings(task="LiftBarrier", team_factory=TeamFactory(tiny_run, "clsdp", 2), camera_hw=CAMERA,
+    settings = RolloutSettings(task="LiftBarrier", make_team=TeamLoader(tiny_run, "clsdp", 2), camera_hw=CAMERA,
                                max_steps=14, video_dir=tmp_path, video_seeds=(eval_seeds(1)[0],))
     seeds = eval_seeds(2)
     two = evaluate(settings, seeds, workers=2)
@@ -123,7 +123,7 @@ def test_episodes_record_the_first_step_of_every_task_condition(tiny_run: Path) 
     with h5py.File(demo) as f:
         actions = {k: f["traj_0"]["actions"][k][:] for k in f["traj_0"]["actions"]}
     env = make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA)
-    settings = RolloutSettings(task="LiftBarrier", team_factory=None, camera_hw=CAMERA, hold_after_success=2)
+    settings = RolloutSettings(task="LiftBarrier", make_team=None, camera_hw=CAMERA, hold_after_success=2)
     result = run_episode(env, ReplayTeam(actions), settings, seed=0)  # the demo's own seed: a replay
     env.close()
     steps = result.first_steps
@@ -134,10 +134,10 @@ def test_episodes_record_the_first_step_of_every_task_condition(tiny_run: Path) 
 
 
 def test_state_only_diagnostic_reads_at_run_time_the_poses_it_trained_on(tiny_run: Path, tmp_path: Path) -> None:
-    from clsdp.config import apply_method
     from clsdp.constants import PRIV_OBJECT_POSE
     from clsdp.data.store import DatasetStore
-    from clsdp.evaluation.team import PrivilegedStateTeam
+    from clsdp.methods import configure
+    from clsdp.methods.team import PrivilegedStateTeam
 
     store = tiny_run.parent / "data.zarr"
     data = DatasetStore.open(store)
@@ -148,14 +148,14 @@ def test_state_only_diagnostic_reads_at_run_time_the_poses_it_trained_on(tiny_ru
     env.close()
 
     base = tiny_config(save_tiny_bert(tmp_path / "bert"), steps=2)
-    cfg = apply_method(base.with_dims(object_pose_dim=7), "state_dp")
+    cfg = configure(base.with_dims(object_pose_dim=7), "state_dp")
     for agent in range(2):
         dataset, normalizer = make_dataset(store, agent, cfg.dims)
         assert dataset[0][PRIV_OBJECT_POSE].shape == (cfg.dims.history, 7)
         train(build_stage("action-expert", cfg, normalizer, None), dataset,
               tmp_path / "runs" / f"agent{agent}" / "action-expert", cfg)
-    factory = TeamFactory(tmp_path / "runs", "state_dp", 2)
+    factory = TeamLoader(tmp_path / "runs", "state_dp", 2)
     assert isinstance(factory(), PrivilegedStateTeam)
-    settings = RolloutSettings(task="LiftBarrier", team_factory=factory, camera_hw=CAMERA, max_steps=7)
+    settings = RolloutSettings(task="LiftBarrier", make_team=factory, camera_hw=CAMERA, max_steps=7)
     (result,) = evaluate(settings, eval_seeds(1), workers=1)
     assert result.length == 7

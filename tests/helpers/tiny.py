@@ -10,13 +10,20 @@ from pathlib import Path
 
 from transformers import AutoTokenizer, BertConfig, BertModel, SiglipConfig, SiglipModel
 
-from clsdp.config import ExperimentConfig
-from clsdp.models.action_expert import ActionExpertConfig, DiffusionConfig
-from clsdp.models.contextualizer import ContextualizerConfig
-from clsdp.models.dims import TaskDims
-from clsdp.models.encoders import MINILM_PACKAGE, PriorEncoderConfig, ResNetConfig, resolve_pretrained_path
-from clsdp.models.unet import UNetConfig
-from clsdp.training.config import TrainConfig
+from clsdp.config import (
+    ActionExpertConfig,
+    ContextualizerConfig,
+    DiffusionConfig,
+    ExperimentConfig,
+    PriorEncoderConfig,
+    ResNetConfig,
+    UNetConfig,
+)
+from clsdp.config.dims import TaskDims
+from clsdp.config.models import MINILM_PACKAGE
+from clsdp.config.training import TrainConfig
+from clsdp.methods import DEFAULT_METHOD, configure
+from clsdp.models.encoders import resolve_pretrained_path
 
 
 def _save_tokenizer(folder: Path) -> int:
@@ -57,5 +64,6 @@ def tiny_config(text_dir: Path, num_agents: int = 2, kind: str = "minilm+scratch
         diffusion=DiffusionConfig(num_train_timesteps=10, num_inference_steps=10),
     )
     train = TrainConfig(steps=steps, batch_size=16, lr=1e-3, warmup_steps=2, log_every=1, checkpoint_every=steps)
-    return ExperimentConfig(preset="tiny-test", contextualizer=ctx, action_expert=expert,
-                            stage1=train, stage2=dataclasses.replace(train))
+    preset = ExperimentConfig(preset="tiny-test", contextualizer=ctx, action_expert=expert,
+                              stage1=train, stage2=dataclasses.replace(train))
+    return configure(preset, DEFAULT_METHOD)

@@ -6,15 +6,16 @@ import pytest
 import torch
 from torch.utils.data import DataLoader
 
-from clsdp.config import ExperimentConfig, apply_method
+from clsdp.config import ExperimentConfig
 from clsdp.constants import ACTION, INSTRUCTION, OBS_IMAGE, OBS_STATE
+from clsdp.methods import configure
 from clsdp.models.centralized import CentralizedDP, joint_window_to_batch
 from clsdp.models.policy import CentralizedDPPolicy
 from clsdp.training.synthetic import SyntheticJointDataset
 
 
 def _dp(cfg: ExperimentConfig, method: str, n: int = 64) -> tuple[CentralizedDP, SyntheticJointDataset]:
-    cfg = apply_method(cfg, method)
+    cfg = configure(cfg, method)
     ds = SyntheticJointDataset(n, cfg.dims)
     return CentralizedDP(cfg.action_expert, ds.fit_normalizer()), ds
 
@@ -91,7 +92,7 @@ def test_dataset_sample_and_eval_window_give_the_same_model_input(tiny_cfg: Expe
 def test_rejects_a_per_agent_normalizer(tiny_cfg: ExperimentConfig) -> None:
     from clsdp.training.synthetic import SyntheticAgentDataset
 
-    cfg = apply_method(tiny_cfg, "dp")
+    cfg = configure(tiny_cfg, "dp")
     with pytest.raises(ValueError, match="joint normalizer"):
         CentralizedDP(cfg.action_expert, SyntheticAgentDataset(4, cfg.dims).fit_normalizer())
     with pytest.raises(ValueError, match="no latent"):

@@ -4,20 +4,18 @@ from pathlib import Path
 
 import pytest
 import torch
-from helpers.tiny import save_tiny_siglip
 from safetensors.torch import load_file
 
+from clsdp.config import ImageHeadConfig, PriorEncoderConfig, ResNetConfig
 from clsdp.models.encoders import (
     ImageFeatureEncoder,
-    ImageHeadConfig,
-    PriorEncoderConfig,
     ResNet18GN,
-    ResNetConfig,
     SpatialSoftmax,
     build_prior_encoders,
     pretrained_prefixes,
     random_shift,
 )
+from helpers.tiny import save_tiny_siglip
 
 
 def test_resnet18gn_matches_resnet18_parameter_count_and_shapes() -> None:

@@ -3,10 +3,10 @@
 import torch
 
 from clsdp.config import ExperimentConfig
+from clsdp.config.dims import TaskDims
 from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES
 from clsdp.models.action_expert import ActionExpert, CLSDPAgent
 from clsdp.models.contextualizer import ContextualizerPrior
-from clsdp.models.dims import TaskDims
 from clsdp.models.policy import ChunkedPolicy, CLSDPPolicy
 from clsdp.training.synthetic import SyntheticAgentDataset
 

@@ -7,18 +7,11 @@ import torch
 from diffusers import DDIMScheduler, DDPMScheduler
 from torch.utils.data import DataLoader
 
-from clsdp.config import ExperimentConfig
-from clsdp.models.action_expert import (
-    ActionExpert,
-    ActionExpertConfig,
-    CLSDPAgent,
-    DiffusionConfig,
-    make_noise_scheduler,
-    masked_mse,
-)
+from clsdp.config import ActionExpertConfig, DiffusionConfig, ExperimentConfig, UNetConfig
+from clsdp.config.dims import TaskDims
+from clsdp.models.action_expert import ActionExpert, CLSDPAgent, make_noise_scheduler, masked_mse
 from clsdp.models.contextualizer import ContextualizerPrior
-from clsdp.models.dims import TaskDims
-from clsdp.models.unet import ConditionalUnet1D, LatentCrossAttention, UNetConfig
+from clsdp.models.unet import ConditionalUnet1D, LatentCrossAttention
 from clsdp.training.synthetic import SyntheticAgentDataset
 
 UNET = UNetConfig(down_dims=(32, 64, 128), kernel_size=3, n_groups=8, step_embed_dim=16, attn_heads=4, latent_tokens=3)

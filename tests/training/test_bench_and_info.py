@@ -4,9 +4,10 @@ import json
 
 import pytest
 
+from clsdp.bench.train import run_bench
+from clsdp.commands import info_command as run
 from clsdp.config import PRESETS
-from clsdp.info import parameter_counts, run
-from clsdp.training.bench import run_bench
+from clsdp.info import parameter_counts
 
 
 def test_run_bench_reports_training_and_inference_figures() -> None:
@@ -36,5 +37,5 @@ def test_info_cli_prints_json(capsys: pytest.CaptureFixture[str]) -> None:
     baselines = report["cpu"]["baselines"]
     dp = [baselines["dp"][f"N={n}"]["total"]["trainable"] for n in (2, 3, 4)]
     large = [baselines["large_dp"][f"N={n}"]["total"]["trainable"] for n in (2, 3, 4)]
-    assert dp[0] < dp[1] < dp[2] and all(lg > d for lg, d in zip(large, dp))
+    assert dp[0] < dp[1] < dp[2] and all(lg > d for lg, d in zip(large, dp, strict=True))
     assert baselines["large_dp"]["N=2"]["sizes"] == {"unet_down_dims": [128, 256], "image_feature_dim": 128}

@@ -9,18 +9,19 @@ import numpy as np
 import pytest
 import torch
 
-from clsdp.config import ExperimentConfig, apply_method, apply_overrides
+from clsdp.config import ExperimentConfig, apply_overrides
 from clsdp.constants import PRIOR_LOG_STD, PRIOR_MEAN
 from clsdp.data.build import BuildConfig, build_dataset
-from clsdp.data.testing import write_demo_file
-from clsdp.diagnostics.commands import OpenLoopArgs, parse_sampler, run_open_loop
+from clsdp.diagnostics.measure import OpenLoopArgs, parse_sampler, run_open_loop
 from clsdp.diagnostics.open_loop import open_loop_error, window_errors
+from clsdp.methods import configure
+from clsdp.methods.prior_cache import PriorCachedDataset
 from clsdp.models.contextualizer import ContextualizerPrior
 from clsdp.training.data import make_dataset
 from clsdp.training.loop import train
-from clsdp.training.prior_cache import PriorCachedDataset
 from clsdp.training.stages import build_stage
 from clsdp.training.validation import ValidationData, make_evaluator
+from helpers.demo_files import write_demo_file
 
 
 @pytest.fixture
@@ -33,13 +34,13 @@ def store(tmp_path: Path) -> Path:
 
 
 def _wo_cls(cfg: ExperimentConfig, steps: int) -> ExperimentConfig:
-    cfg = apply_overrides(apply_method(cfg, "wo_cls"), ["action_expert.diffusion.prediction_type=sample"])
+    cfg = apply_overrides(configure(cfg, "wo_cls"), ["action_expert.diffusion.prediction_type=sample"])
     return dataclasses.replace(cfg, stage2=dataclasses.replace(cfg.stage2, steps=steps, checkpoint_every=steps,
                                                                log_every=steps, warmup_steps=5))
 
 
 def test_window_errors_use_the_executed_arm_joints_only() -> None:
-    from clsdp.models.dims import TaskDims
+    from clsdp.config.dims import TaskDims
 
     dims = TaskDims(history=2, horizon=4, n_action_steps=2)  # executed: chunk indices 1, 2
     pred, target = torch.zeros(1, 4, 8), torch.zeros(1, 4, 8)

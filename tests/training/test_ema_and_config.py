@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from clsdp.config import PRESETS, from_dict, to_dict
-from clsdp.training.config import EMAConfig
+from clsdp.config.training import EMAConfig
 from clsdp.training.ema import EMA, ema_weights
 
 

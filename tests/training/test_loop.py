@@ -11,15 +11,9 @@ from torch.utils.data import DataLoader
 
 from clsdp.config import ExperimentConfig
 from clsdp.constants import ACTION_DIM, OBS_IMAGE
-from clsdp.training.checkpoint import (
-    CHECKPOINTS,
-    EMA_FILE,
-    MODEL_FILE,
-    latest_checkpoint,
-    load_agent,
-    load_contextualizer,
-    load_policy,
-)
+from clsdp.methods import DeploySettings, get_method
+from clsdp.runs.checkpoints import load_stage_model
+from clsdp.runs.layout import CHECKPOINTS, EMA_FILE, MODEL_FILE, latest_checkpoint
 from clsdp.training.loop import METRICS_FILE, lr_factor, train
 from clsdp.training.stages import build_stage
 from clsdp.training.synthetic import SyntheticAgentDataset
@@ -57,9 +51,9 @@ def test_both_stages_learn_and_checkpoints_reload(tmp_path: Path, tiny_cfg: Expe
 
     ckpt1 = latest_checkpoint(tmp_path / "ctx")
     assert ckpt1.name == "step_00000040"
-    reloaded = load_contextualizer(ckpt1, use_ema=False)
+    reloaded = load_stage_model(ckpt1, "contextualizer", use_ema=False)
     image, text = batch[OBS_IMAGE][:8, -1], batch["instruction"][:8]
-    assert all(torch.equal(a, b) for a, b in zip(reloaded.prior(image, text), stage1.model.prior(image, text)))
+    assert all(torch.equal(a, b) for a, b in zip(reloaded.prior(image, text), stage1.model.prior(image, text), strict=True))
     live, ema = load_file(str(ckpt1 / MODEL_FILE)), load_file(str(ckpt1 / EMA_FILE))
     assert live.keys() == ema.keys() and not any(k.startswith("prior.text_encoder.") for k in live)
     assert not torch.equal(live["decoder.queries"], ema["decoder.queries"])  # averaged
@@ -70,7 +64,7 @@ def test_both_stages_learn_and_checkpoints_reload(tmp_path: Path, tiny_cfg: Expe
     train(stage2, ds, tmp_path / "expert", cfg)
     assert _eval_loss(stage2.model, batch) < 0.9 * before
     ckpt2 = latest_checkpoint(tmp_path / "expert")
-    agent = load_agent(ckpt2, use_ema=False)
+    agent = load_stage_model(ckpt2, "action-expert", use_ema=False)
     window = {k: v[:2] for k, v in batch.items()}
     out = [m.generate_actions(window, generator=torch.Generator().manual_seed(3)) for m in (agent, stage2.model.eval())]
     assert torch.equal(out[0], out[1])
@@ -113,9 +107,14 @@ def test_checkpoint_for_another_task_is_refused(tmp_path: Path, tiny_cfg: Experi
         load_policy(ckpt2, num_agents=3, action_dim=ACTION_DIM)
     with pytest.raises(ValueError, match="action dim 8, but the task's action dim is 7"):
         load_policy(ckpt2, num_agents=2, action_dim=7)
-    with pytest.raises(ValueError, match="not an action-expert"):
+    with pytest.raises(ValueError, match="not one of stage 'action-expert'"):
         load_policy(ckpt1, num_agents=2, action_dim=ACTION_DIM)
     assert load_policy(ckpt2, num_agents=2, action_dim=ACTION_DIM).dims.num_agents == 2
+
+
+def load_policy(ckpt: Path, num_agents: int, action_dim: int):
+    model = load_stage_model(ckpt, "action-expert", num_agents, action_dim)
+    return get_method("clsdp").make_policy(model, DeploySettings())
 
 
 def test_lr_factor_warms_up_then_decays_to_zero() -> None:

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from clsdp.constants import ACTION, OBS_STATE, PRIV_FUTURE_STATES
-from clsdp.data.normalizer import Normalizer
+from clsdp.normalizer import Normalizer
 
 
 def _fitted() -> tuple[Normalizer, np.ndarray]:

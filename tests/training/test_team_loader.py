@@ -1,4 +1,4 @@
-"""Every method through the one training loop and back through `load_team_policies`."""
+"""Every method through the one training loop and back through `load_policies`."""
 
 import dataclasses
 import json
@@ -7,19 +7,20 @@ from pathlib import Path
 import pytest
 import torch
 
-from clsdp.config import ExperimentConfig, apply_method
+from clsdp.config import ExperimentConfig
 from clsdp.constants import INSTRUCTION, OBS_IMAGE, OBS_STATE
+from clsdp.methods import DeploySettings, configure, get_method
 from clsdp.models.policy import CentralizedDPPolicy, CLSDPPolicy
-from clsdp.training.checkpoint import (
-    CONFIG_FILE,
-    latest_checkpoint,
-    load_team_policies,
-    policy_run_dir,
-    training_only_parameters,
-)
+from clsdp.runs.layout import CONFIG_FILE, latest_checkpoint, policy_run_dirs, stage_run_dir
+from clsdp.runs.team import load_policies, training_only_parameters
 from clsdp.training.loop import train
 from clsdp.training.stages import build_stage
 from clsdp.training.synthetic import SyntheticAgentDataset, SyntheticJointDataset
+
+
+def load_team_policies(root: Path, method: str, n: int, sampler: str | None = None, num_inference_steps: int | None = None,
+                       **kw) -> list:
+    return load_policies(root, get_method(method), n, DeploySettings(sampler, num_inference_steps), **kw)
 
 STEPS = 2
 
@@ -31,10 +32,11 @@ def _short(cfg: ExperimentConfig) -> ExperimentConfig:
 
 def _train_method(cfg: ExperimentConfig, method: str, root: Path) -> ExperimentConfig:
     """Train `method` for every agent (or jointly) under `root` exactly as the CLI lays it out."""
-    cfg = apply_method(_short(cfg), method)
-    if method in ("dp", "large_dp"):
+    cfg = configure(_short(cfg), method)
+    spec = get_method(method)
+    if spec.centralized:
         ds = SyntheticJointDataset(8, cfg.dims)
-        train(build_stage("action-expert", cfg, ds.fit_normalizer(), None), ds, policy_run_dir(root, method), cfg)
+        train(build_stage("action-expert", cfg, ds.fit_normalizer(), None), ds, policy_run_dirs(root, spec, 2)[0], cfg)
         return cfg
     for i in range(cfg.dims.num_agents):
         ds = SyntheticAgentDataset(8, cfg.dims, i)
@@ -42,7 +44,7 @@ def _train_method(cfg: ExperimentConfig, method: str, root: Path) -> ExperimentC
         if method == "clsdp":
             train(build_stage("contextualizer", cfg, norm, None), ds, root / f"agent{i}" / "contextualizer", cfg)
             ctx = latest_checkpoint(root / f"agent{i}" / "contextualizer")
-        train(build_stage("action-expert", cfg, norm, ctx), ds, policy_run_dir(root, method, i), cfg)
+        train(build_stage("action-expert", cfg, norm, ctx), ds, stage_run_dir(root, spec, "action-expert", i), cfg)
     return cfg
 
 
@@ -64,13 +66,13 @@ def test_round_trip_through_load_team_policies(tmp_path: Path, tiny_cfg: Experim
     policies = load_team_policies(tmp_path, method, n, "ddim", 2)
     again = load_team_policies(tmp_path, method, n, sampler="ddim", num_inference_steps=2)
     local, joint = _windows(cfg)
-    if method in ("dp", "large_dp"):
-        assert isinstance(policies, CentralizedDPPolicy)
-        pairs, window, width = [(policies, again)], joint, n * cfg.dims.action_dim
+    if get_method(method).centralized:
+        assert len(policies) == 1 and isinstance(policies[0], CentralizedDPPolicy)
+        pairs, window, width = list(zip(policies, again, strict=True)), joint, n * cfg.dims.action_dim
         ckpt = latest_checkpoint(tmp_path / "joint" / "action-expert")
     else:
         assert len(policies) == n and all(isinstance(p, CLSDPPolicy) for p in policies)
-        pairs, window, width = list(zip(policies, again)), local, cfg.dims.action_dim
+        pairs, window, width = list(zip(policies, again, strict=True)), local, cfg.dims.action_dim
         ckpt = latest_checkpoint(tmp_path / "agent0" / "action-expert")
     assert json.loads((ckpt / CONFIG_FILE).read_text())["method"] == method
     for a, b in pairs:
@@ -85,7 +87,7 @@ def test_round_trip_through_load_team_policies(tmp_path: Path, tiny_cfg: Experim
         per_agent = sum(p.numel() for m in (KinematicsEncoder(cfg.contextualizer), KinematicsDecoder(cfg.contextualizer))
                         for p in m.parameters())
         expected_training_only = n * per_agent
-    assert training_only_parameters(tmp_path, method, n) == expected_training_only
+    assert training_only_parameters(tmp_path, get_method(method), n) == expected_training_only
     assert (cfg.prior_encoder_name == "none") == (method != "clsdp")
 
 
@@ -115,7 +117,7 @@ def test_mismatches_give_clear_errors(tmp_path: Path, tiny_cfg: ExperimentConfig
 
 def test_an_exported_team_loads_like_its_run_and_holds_only_deployment_files(tmp_path: Path,
                                                                               tiny_cfg: ExperimentConfig) -> None:
-    from clsdp.training.export import DEPLOYMENT_MANIFEST, export_deployment
+    from clsdp.runs.export import DEPLOYMENT_MANIFEST, export_deployment
 
     torch.manual_seed(0)
     cfg = _train_method(tiny_cfg, "clsdp", tmp_path / "run")
@@ -125,8 +127,8 @@ def test_an_exported_team_loads_like_its_run_and_holds_only_deployment_files(tmp
     assert files == sorted([DEPLOYMENT_MANIFEST] + ["config.json", "ema.safetensors"] * n)
     manifest = json.loads((out / DEPLOYMENT_MANIFEST).read_text())
     assert manifest["trained_by"] == "test" and manifest["training_only_parameters"] == \
-        training_only_parameters(tmp_path / "run", "clsdp", n)
+        training_only_parameters(tmp_path / "run", get_method("clsdp"), n)
     local, _ = _windows(cfg)
-    for a, b in zip(load_team_policies(tmp_path / "run", "clsdp", n), load_team_policies(out, "clsdp", n)):
+    for a, b in zip(load_team_policies(tmp_path / "run", "clsdp", n), load_team_policies(out, "clsdp", n), strict=True):
         g1, g2 = torch.Generator().manual_seed(5), torch.Generator().manual_seed(5)
         assert torch.equal(a.predict_action_chunk(local, g1), b.predict_action_chunk(local, g2))

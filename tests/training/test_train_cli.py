@@ -41,13 +41,13 @@ def test_kill_then_resume_continues_step_lr_and_beta(tmp_path: Path) -> None:
     done = sorted(p.name for p in (run / "checkpoints").glob("step_*"))
     assert done and done[-1] != f"step_{TOTAL:08d}", "the run finished before it was killed"
     killed_at = int(done[-1].split("_")[1])
-    before = len(_records(run))
 
     result = subprocess.run([*cmd, "--resume"], env=_env(), capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     assert f"at step {killed_at}" in result.stdout
-    resumed = _records(run)[before:]
-    assert [r["step"] for r in resumed] == list(range(killed_at + 1, TOTAL + 1))
+    records = _records(run)  # the rows the killed run logged after its checkpoint were dropped on resume
+    assert [r["step"] for r in records] == list(range(1, TOTAL + 1))
+    resumed = records[killed_at:]
     ctx, lr = cpu_preset().contextualizer, cpu_preset().stage1.lr
     for r in resumed:
         assert r["lr"] == pytest.approx(lr * lr_factor(r["step"] - 1, WARMUP, TOTAL), rel=1e-12)

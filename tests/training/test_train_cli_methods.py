@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.training.checkpoint import latest_checkpoint
-from clsdp.training.cli import run
+from clsdp.runs.layout import latest_checkpoint
+from clsdp.training.commands import train_command as run
 
 COMMON = ["--synthetic", "--synthetic-samples", "4", "--batch-size", "2", "--steps", "1", "--warmup-steps", "0",
           "--checkpoint-every", "1", "--log-every", "1"]

@@ -8,11 +8,13 @@ import torch
 from clsdp.config import ExperimentConfig
 from clsdp.constants import ACTION_DIM, INSTRUCTION, LOCAL_OBS_KEYS
 from clsdp.data.build import BuildConfig, build_dataset
-from clsdp.data.testing import write_demo_file
-from clsdp.training.checkpoint import latest_checkpoint, load_policy
+from clsdp.methods import DeploySettings, get_method
+from clsdp.runs.checkpoints import load_stage_model
+from clsdp.runs.layout import latest_checkpoint
 from clsdp.training.data import dataset_num_agents, make_dataset
 from clsdp.training.loop import train
 from clsdp.training.stages import build_stage
+from helpers.demo_files import write_demo_file
 
 
 def test_train_both_stages_on_a_built_dataset(tmp_path: Path, tiny_cfg: ExperimentConfig) -> None:
@@ -29,7 +31,8 @@ def test_train_both_stages_on_a_built_dataset(tmp_path: Path, tiny_cfg: Experime
     train(build_stage("contextualizer", cfg, norm, None), ds, tmp_path / "ctx", cfg)
     summary = train(build_stage("action-expert", cfg, norm, latest_checkpoint(tmp_path / "ctx")), ds, tmp_path / "ex", cfg)
     assert summary["step"] == 2 and torch.isfinite(torch.tensor(summary["loss"]))
-    policy = load_policy(latest_checkpoint(tmp_path / "ex"), num_agents=2, action_dim=ACTION_DIM)
+    model = load_stage_model(latest_checkpoint(tmp_path / "ex"), "action-expert", num_agents=2, action_dim=ACTION_DIM)
+    policy = get_method("clsdp").make_policy(model, DeploySettings())
     item = ds[0]
     window = {k: item[k][None] for k in LOCAL_OBS_KEYS if k != INSTRUCTION} | {INSTRUCTION: [item[INSTRUCTION]]}
     assert policy.predict_action_chunk(window).shape == (1, cfg.dims.horizon, ACTION_DIM)

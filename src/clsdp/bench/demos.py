@@ -8,14 +8,9 @@ compilation each), as a real `clsdp demos` run pays it.
 from __future__ import annotations
 
 import dataclasses
-import json
 import tempfile
 import time
 from pathlib import Path
-
-import tyro
-from rich.console import Console
-from rich.table import Table
 
 from clsdp.experts.demos import DemoConfig, generate_demos
 
@@ -42,18 +37,3 @@ def bench_demos(args: DemosBenchArgs) -> dict:
             generate_demos(config)
             rates[workers] = 60 * args.num / (time.perf_counter() - start)
     return {"task": args.task, "num": args.num, "camera_hw": [args.camera_height, args.camera_width], "demos_per_minute": rates}
-
-
-def run(argv: list[str]) -> None:
-    args = tyro.cli(DemosBenchArgs, args=argv, prog="clsdp bench demos")
-    result = bench_demos(args)
-    if args.json:
-        print(json.dumps(result, indent=2))
-        return
-    table = Table(title=f"{result['task']}: {args.num} demos, cameras {args.camera_height}x{args.camera_width}")
-    table.add_column("workers", justify="right")
-    table.add_column("demos / minute", justify="right")
-    for workers, rate in result["demos_per_minute"].items():
-        table.add_row(str(workers), f"{rate:.1f}")
-    Console().print(table)
-    print(json.dumps(result))

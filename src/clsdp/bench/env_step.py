@@ -8,14 +8,10 @@ speed-up is the ratio of the two medians.
 from __future__ import annotations
 
 import dataclasses
-import json
 import statistics
 import time
 
 import numpy as np
-import tyro
-from rich.console import Console
-from rich.table import Table
 
 from clsdp.constants import agent_uid
 from clsdp.envs.make import make_env
@@ -76,19 +72,3 @@ def bench_env(args: EnvBenchArgs) -> dict:
         "median_ms_per_step": medians,
         "speedup_fast_vs_stock": medians["stock"] / medians["fast"],
     }
-
-
-def run(argv: list[str]) -> None:
-    args = tyro.cli(EnvBenchArgs, args=argv)
-    result = bench_env(args)
-    if args.json:
-        print(json.dumps(result, indent=2))
-        return
-    table = Table(title=f"{result['task']}: {result['cameras']} head cameras at {args.camera_size}x{args.camera_size}, rgb obs")
-    table.add_column("render profile")
-    table.add_column("median ms / step", justify="right")
-    for profile, ms in result["median_ms_per_step"].items():
-        table.add_row(profile, f"{ms:.1f}")
-    table.add_row("speed-up (stock / fast)", f"{result['speedup_fast_vs_stock']:.2f}x")
-    Console().print(table)
-    print(json.dumps(result))

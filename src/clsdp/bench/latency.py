@@ -19,7 +19,6 @@ Definitions (also printed with the table):
 
 from __future__ import annotations
 
-import json
 import platform
 import statistics
 import time
@@ -27,19 +26,17 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import torch
-import tyro
-from rich.console import Console
 from rich.table import Table
 
-from clsdp.config import PRESETS, ExperimentConfig, apply_method
+from clsdp.config import PRESETS, ExperimentConfig, PresetName
 from clsdp.constants import INSTRUCTION, OBS_IMAGE, OBS_STATE
-from clsdp.data.normalizer import Normalizer
-from clsdp.models.action_expert import ActionExpert, CLSDPAgent
-from clsdp.models.centralized import CentralizedDP, joint_normalizer_dims
-from clsdp.models.contextualizer import ContextualizerPrior
-from clsdp.models.policy import CentralizedDPPolicy, ChunkedPolicy, CLSDPPolicy
+from clsdp.methods import DEFAULT_METHOD, METHODS, DeploySettings, MethodName, MethodSpec, configure, get_method
+from clsdp.models.parameters import total_parameters
+from clsdp.models.policy import ChunkedPolicy
+from clsdp.normalizer import Normalizer
 
-METHODS = ("clsdp", "dp")
+DEFAULT_METHODS: tuple[str, ...] = (DEFAULT_METHOD, next(name for name, spec in METHODS.items() if spec.centralized))
+"""CLS-DP against the first registered centralized baseline (DP)."""
 DEFINITIONS = {
     "per_chunk_ms": "wall time of one predict_action_chunk call (batch 1, all reverse steps, encoders included)",
     "per_agent_ms": "latency one agent waits for its chunk: CLS-DP = its own policy's per-chunk time (agents run "
@@ -48,15 +45,11 @@ DEFINITIONS = {
 }
 
 
-def _clsdp_policy(cfg: ExperimentConfig, sampler: str, steps: int) -> CLSDPPolicy:
-    norm = Normalizer.identity(cfg.dims.normalizer_dims())
-    agent = CLSDPAgent(ActionExpert(cfg.action_expert, norm), ContextualizerPrior(cfg.contextualizer))
-    return CLSDPPolicy(agent, sampler, steps)
-
-
-def _dp_policy(cfg: ExperimentConfig, sampler: str, steps: int) -> CentralizedDPPolicy:
-    dp_cfg = apply_method(cfg, "dp").action_expert
-    return CentralizedDPPolicy(CentralizedDP(dp_cfg, Normalizer.identity(joint_normalizer_dims(dp_cfg))), sampler, steps)
+def untrained_policy(spec: MethodSpec, preset: ExperimentConfig, sampler: str, steps: int) -> ChunkedPolicy:
+    """The method's deployed policy with random weights (timing does not depend on them)."""
+    cfg = configure(preset, spec.name)
+    model = spec.build(spec.policy_stage, cfg, Normalizer.identity(spec.normalizer_dims(cfg))).model
+    return spec.make_policy(model.eval(), DeploySettings(sampler, steps))
 
 
 def _window(cfg: ExperimentConfig, agents: int | None, gen: torch.Generator) -> dict:
@@ -80,6 +73,7 @@ def _time_ms(policy: ChunkedPolicy, window: dict, seed: int) -> float:
 def run_latency(
     preset: str = "cpu", agents: tuple[int, ...] = (2, 3, 4, 6, 8), sampler: str = "ddim", steps: int = 10,
     repeats: int = 5, warmup: int = 1, num_threads: int | None = 1, config: ExperimentConfig | None = None,
+    methods: tuple[str, ...] = DEFAULT_METHODS,
 ) -> dict[str, Any]:
     """Median per-chunk / per-agent / team ms for CLS-DP and DP at each N, plus N_max/N_min ratios.
 
@@ -95,8 +89,9 @@ def run_latency(
     gen = torch.Generator().manual_seed(0)
     for n in agents:
         cfg = base.with_dims(num_agents=n)
-        cells[("clsdp", n)] = (_clsdp_policy(cfg, sampler, steps), _window(cfg, None, gen))
-        cells[("dp", n)] = (_dp_policy(cfg, sampler, steps), _window(cfg, n, gen))
+        for name in methods:
+            spec = get_method(name)
+            cells[(name, n)] = (untrained_policy(spec, cfg, sampler, steps), _window(cfg, n if spec.centralized else None, gen))
     times: dict[tuple[str, int], list[float]] = {key: [] for key in cells}
     for r in range(warmup + repeats):
         for key, (policy, window) in cells.items():  # interleaved: every cell once per repeat
@@ -109,12 +104,12 @@ def run_latency(
         policy = cells[(method, n)][0]
         rows.append({
             "method": method, "agents": n, "per_chunk_ms": chunk, "per_agent_ms": chunk,
-            "team_compute_ms": n * chunk if method == "clsdp" else chunk,
-            "deployed_parameters_per_policy": sum(p.numel() for p in policy.model.parameters()),
+            "team_compute_ms": chunk if get_method(method).centralized else n * chunk,
+            "deployed_parameters_per_policy": total_parameters(policy.model),
         })
     lo, hi = min(agents), max(agents)
     by = {(row["method"], row["agents"]): row for row in rows}
-    ratios = {m: by[(m, hi)]["per_agent_ms"] / by[(m, lo)]["per_agent_ms"] for m in METHODS}
+    ratios = {m: by[(m, hi)]["per_agent_ms"] / by[(m, lo)]["per_agent_ms"] for m in methods}
     return {
         "preset": base.preset, "sampler": sampler, "steps": steps, "repeats": repeats, "device": "cpu",
         "cpu": platform.processor() or platform.machine(), "torch_threads": torch.get_num_threads(),
@@ -127,10 +122,12 @@ class LatencyArgs:
     """Per-agent inference ms per action chunk, CLS-DP (one agent's policy) vs centralized DP (N cameras)."""
 
     agents: tuple[int, ...] = (2, 3, 4, 6, 8)
+    methods: tuple[MethodName, ...] = DEFAULT_METHODS
+    """Registered methods to time (a centralized one reads all N cameras)."""
     sampler: Literal["ddim", "ddpm"] = "ddim"
     steps: int = 10
     """Reverse steps for DDIM (DDPM always runs all K)."""
-    preset: Literal["cpu", "paper"] = "cpu"
+    preset: PresetName = "cpu"
     """`paper` builds SigLIP-sized models: slow on a CPU, and needs the SigLIP weights."""
     repeats: int = 5
     warmup: int = 1
@@ -140,7 +137,7 @@ class LatencyArgs:
     """Print only the JSON."""
 
 
-def _table(result: dict[str, Any]) -> Table:
+def latency_table(result: dict[str, Any]) -> Table:
     table = Table(title=f"inference per action chunk, {result['preset']} preset, {result['sampler']} "
                         f"{result['steps']} steps, median of {result['repeats']}, {result['torch_threads']} thread(s)")
     for col in ("method", "N", "per-chunk ms", "per-agent ms", "team compute ms", "params / policy"):
@@ -149,17 +146,3 @@ def _table(result: dict[str, Any]) -> Table:
         table.add_row(row["method"], str(row["agents"]), f"{row['per_chunk_ms']:.1f}", f"{row['per_agent_ms']:.1f}",
                       f"{row['team_compute_ms']:.1f}", f"{row['deployed_parameters_per_policy']:,}")
     return table
-
-
-def run(argv: list[str]) -> None:
-    args = tyro.cli(LatencyArgs, args=argv, prog="clsdp bench latency")
-    result = run_latency(args.preset, tuple(args.agents), args.sampler, args.steps, args.repeats, args.warmup,
-                         args.num_threads)
-    if not args.json:
-        console = Console()
-        console.print(_table(result))
-        for name, text in DEFINITIONS.items():
-            console.print(f"  {name}: {text}")
-        ratio_key = next(k for k in result if k.startswith("per_agent_ratio"))
-        console.print("  " + ratio_key + ": " + ", ".join(f"{m} {r:.2f}x" for m, r in result[ratio_key].items()))
-    print(json.dumps(result, indent=2))

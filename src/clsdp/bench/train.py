@@ -1,49 +1,84 @@
-"""`clsdp bench train`: stage-2 training throughput and per-chunk inference of a preset (CPU).
+"""`clsdp bench train`: stage-2 training throughput and per-chunk inference latency of a preset (CPU).
 
-A thin CLI over `clsdp.training.bench.run_bench`; prints a table, then the JSON (`--json`: only JSON).
-
-    clsdp bench train [--preset cpu] [--batch-size 32] [--train-steps 7] [--repeats 5] [--json]
+Builds the default method's deployed policy model (CLS-DP: the contextualizer prior + action-expert;
+untrained: timing does not depend on the weights) on synthetic data, then measures (a) optimizer steps of the action-expert stage
+(prior sampling + diffusion loss + backward + Adam) as samples/s, and (b) one action chunk for a
+single agent (prior sample + reverse diffusion) with DDPM over all K steps and with DDIM.
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass
-from typing import Literal
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from functools import partial
+from typing import Any
 
-import tyro
-from rich.console import Console
-from rich.table import Table
+import torch
+from torch.utils.data import DataLoader
 
-from clsdp.training.bench import run_bench
-
-
-@dataclass
-class TrainBenchArgs:
-    """Action-expert training samples/s and one agent's chunk latency (DDPM-K and DDIM)."""
-
-    preset: Literal["cpu", "paper"] = "cpu"
-    batch_size: int | None = None
-    """Default: the preset's stage-2 batch size."""
-    train_steps: int = 7
-    warmup_steps: int = 2
-    ddim_steps: int = 10
-    repeats: int = 5
-    num_agents: int = 2
-    num_threads: int | None = 1
-    json: bool = False
-    """Print only the JSON."""
+from clsdp.config import PRESETS
+from clsdp.methods import DEFAULT_METHOD, configure, get_method
+from clsdp.training.synthetic import SyntheticAgentDataset
 
 
-def run(argv: list[str]) -> None:
-    args = tyro.cli(TrainBenchArgs, args=argv, prog="clsdp bench train")
-    result = run_bench(args.preset, args.batch_size, args.train_steps, args.warmup_steps, args.ddim_steps,
-                       args.repeats, args.num_agents, args.num_threads)
-    if not args.json:
-        table = Table(title=f"stage-2 training and inference, {args.preset} preset (medians)")
-        table.add_column("figure")
-        table.add_column("value", justify="right")
-        for key, value in result.items():
-            table.add_row(key, f"{value:,.2f}" if isinstance(value, float) else str(value))
-        Console().print(table)
-    print(json.dumps(result, indent=2))
+def _median_seconds(fn: Callable[[], object], repeats: int, warmup: int) -> float:
+    """Median wall time of `fn()` over `repeats` calls after `warmup` untimed ones (robust to a shared CPU)."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _train_step(agent: torch.nn.Module, batch: dict, opt: torch.optim.Optimizer) -> None:
+    loss, _ = agent(batch)
+    loss.backward()
+    opt.step()
+    opt.zero_grad(set_to_none=True)
+
+
+def run_bench(
+    preset: str = "cpu", batch_size: int | None = None, train_steps: int = 7, warmup_steps: int = 2,
+    ddim_steps: int = 10, repeats: int = 5, num_agents: int = 2, num_threads: int | None = None,
+) -> dict[str, Any]:
+    """Stage-2 training samples/s and per-chunk inference ms (DDPM-K, DDIM-`ddim_steps`) for `preset`.
+
+    Each figure is the median over `train_steps` / `repeats` timed calls; one chunk = one agent's
+    window (batch 1): prior sample + all reverse steps. `num_threads` sets torch's intra-op threads
+    (on a small shared CPU, 1 thread avoids OpenMP oversubscription).
+    """
+    if num_threads is not None:
+        torch.set_num_threads(num_threads)
+    spec = get_method(DEFAULT_METHOD)
+    cfg = configure(PRESETS[preset]().with_dims(num_agents=num_agents), spec.name)
+    batch_size = batch_size or cfg.stage2.batch_size
+    ds = SyntheticAgentDataset(batch_size, cfg.dims)
+    agent = spec.build(spec.policy_stage, cfg, ds.fit_normalizer()).model
+    batch = next(iter(DataLoader(ds, batch_size=batch_size)))
+    window = {k: v[:1] for k, v in batch.items()}  # one agent, one observation window
+    opt = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad], lr=1e-4)
+    step_s = _median_seconds(lambda: _train_step(agent.train(), batch, opt), train_steps, warmup_steps)
+    agent.eval()
+    k = cfg.action_expert.diffusion.num_train_timesteps
+
+    def chunk_ms(sampler: str, steps: int) -> float:
+        run = partial(agent.generate_actions, window, sampler=sampler, num_inference_steps=steps)
+        return 1000.0 * _median_seconds(run, repeats, 1)
+
+    return {
+        "preset": preset,
+        "prior_encoder_name": cfg.prior_encoder_name,
+        "device": "cpu",
+        "cpu": platform.processor() or platform.machine(),
+        "torch_threads": torch.get_num_threads(),
+        "batch_size": batch_size,
+        "train_samples_per_s": batch_size / step_s,
+        "train_step_s": step_s,
+        f"ddpm{k}_ms_per_chunk": chunk_ms("ddpm", k),
+        f"ddim{ddim_steps}_ms_per_chunk": chunk_ms("ddim", ddim_steps),
+    }

@@ -2,7 +2,7 @@
 
 `demo_files` reads ManiSkill h5 + json demos, `build` writes the zarr store laid out in `store`,
 `sampler` holds the window index arithmetic and `dataset` the torch datasets over a store.
-`normalizer` (min-max statistics saved with the store) belongs to the training side.
+The min-max statistics saved with the store are `clsdp.normalizer.Normalizer` (a layer below data and models).
 """
 
 from clsdp.data.build import BuildConfig, BuildError, build_dataset, split_episodes

@@ -7,11 +7,12 @@ CVAE target; never the action, see pitfall 21), every agent's actions, episode e
 ids and texts, a fixed validation split by episode, provenance metadata, and normalizers fitted on
 the training episodes only.
 
-All inputs are checked before anything is written, and the store is assembled in a hidden
+All inputs are checked before anything is written (including that no (task, seed) is recorded
+twice, which would put one episode in both splits), and the store is assembled in a hidden
 sibling folder that is renamed into place at the end; a failed or interrupted build leaves
 nothing at the output path.
 
-    clsdp data build --demos demos/LiftBarrier-rf --out runs/data/LiftBarrier-rf.zarr --image-size 64
+    clsdp data build --demos demos/LiftBarrier --out data/LiftBarrier.zarr --image-size 64
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from clsdp.data.demo_files import (
     read_episodes,
 )
 from clsdp.data.images import resize_frames
-from clsdp.data.normalizer import Normalizer
+from clsdp.normalizer import Normalizer
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +58,7 @@ class BuildConfig:
     demos: tuple[Path, ...]
     """Demo .h5 files, or folders searched recursively for them (each needs its .json sidecar)."""
     out: Path
-    """Dataset to write, a zarr directory store (e.g. runs/data/LiftBarrier-rf.zarr)."""
+    """Dataset to write, a zarr directory store (e.g. data/LiftBarrier.zarr)."""
     image_size: int = 64
     """Side h = w of the stored square images."""
     max_episodes: int | None = None
@@ -107,6 +108,18 @@ def _check_same_task(infos: Sequence[DemoFileInfo]) -> None:
                 info.h5_path,
                 f"holds {info.env_id} with {info.num_agents} agents, but {first.h5_path} holds "
                 f"{first.env_id} with {first.num_agents}; build one dataset per task",
+            )
+
+
+def _check_unique_seeds(env_id: str, episodes: Sequence[DemoEpisode]) -> None:
+    """Refuse two episodes of one (task, seed): the same episode could land in both splits."""
+    first_of: dict[int, DemoEpisode] = {}
+    for e in episodes:
+        first = first_of.setdefault(e.seed, e)
+        if first is not e:
+            raise BuildError(
+                f"{env_id} seed {e.seed} is recorded twice, in {first.h5_path} ({first.traj_key}) and "
+                f"{e.h5_path} ({e.traj_key}); pass each demo folder or file once"
             )
 
 
@@ -241,6 +254,7 @@ def build_dataset(cfg: BuildConfig) -> layout.DatasetMeta:
     infos = [inspect_demo_file(p) for p in find_demo_files(cfg.demos)]
     _check_same_task(infos)
     episodes = _select_episodes(infos, cfg.max_episodes)
+    _check_unique_seeds(infos[0].env_id, episodes)
     instructions = _instruction_table(episodes)
     is_val = split_episodes(len(episodes), cfg.val_ratio, cfg.split_seed)
     num_agents = infos[0].num_agents

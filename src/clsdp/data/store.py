@@ -130,9 +130,17 @@ class DatasetStore:
         if not (path / ".zgroup").is_file():
             raise FileNotFoundError(f"{path}: not a dataset built by `clsdp data build`")
         root = zarr.open_group(str(path), mode="r")
+        if META_ATTR not in root.attrs:
+            raise ValueError(f"{path}: no {META_ATTR!r} attribute; rebuild it with `clsdp data build`")
+        meta = DatasetMeta.from_json(root.attrs[META_ATTR])
+        required = (EPISODE_ENDS_KEY, INSTRUCTION_ID_KEY, IS_VAL_KEY, QPOS_KEY, ACTION_KEY,
+                    *(rgb_key(i) for i in range(meta.num_agents)))
+        missing = [key for key in required if key not in root]
+        if missing:
+            raise ValueError(f"{path}: array {missing[0]} is missing; rebuild it with `clsdp data build`")
         return cls(
             path=path,
-            meta=DatasetMeta.from_json(root.attrs[META_ATTR]),
+            meta=meta,
             episode_ends=root[EPISODE_ENDS_KEY][:],
             instruction_id=root[INSTRUCTION_ID_KEY][:],
             is_val=root[IS_VAL_KEY][:],

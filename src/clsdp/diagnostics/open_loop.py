@@ -20,8 +20,8 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset, default_collate
 
+from clsdp.config.dims import TaskDims
 from clsdp.constants import ACTION, ACTION_DIM, ACTION_IS_PAD, ARM_DOF
-from clsdp.models.dims import TaskDims
 
 
 @dataclass

@@ -60,9 +60,9 @@ def plot_curves(runs: dict[str, dict[str, list[tuple[int, float]]]], path: Path,
 
     fig, ax = plt.subplots(figsize=(6.5, 4.0))
     for i, (name, curves) in enumerate(runs.items()):
-        for key, style in zip(CURVE_KEYS, ("--", "-")):
+        for key, style in zip(CURVE_KEYS, ("--", "-"), strict=True):
             if key in curves:
-                steps, values = zip(*curves[key])
+                steps, values = zip(*curves[key], strict=True)
                 split = key.split("/")[1]
                 ax.plot(steps, values, style, color=f"C{i}", marker="o", ms=3, label=f"{name} ({split})")
     ax.set_yscale("log")

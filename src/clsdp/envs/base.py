@@ -144,7 +144,7 @@ class MultiArmTableEnv(BaseEnv):
     # ------------------------------------------------------------------ episodes
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
         with torch.device(self.device):
-            for mount, agent in zip(self.ARM_MOUNTS, self.agent.agents):
+            for mount, agent in zip(self.ARM_MOUNTS, self.agent.agents, strict=True):
                 qpos = torch.tensor([*mount.init_qpos, GRIPPER_OPEN, GRIPPER_OPEN], dtype=torch.float32)
                 agent.reset(qpos.repeat(len(env_idx), 1))
                 agent.robot.set_pose(Pose.create_from_pq(list(mount.pose.p), list(mount.pose.q)))

@@ -1,4 +1,4 @@
-"""`clsdp render-compare`: one picture of the same scene with stock and fast Panda meshes.
+"""One picture of the same scene with stock and fast Panda meshes.
 
 Renders every head camera of one task at one seed with both render profiles and stacks them
 (top row stock, bottom row fast), with the visual triangle counts in the file's log line.
@@ -10,13 +10,11 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-import tyro
 
 from clsdp.envs.base import camera_uids
 from clsdp.envs.make import make_env
 from clsdp.envs.registry import task_spec
-from clsdp.envs.render_profile import STOCK_URDF, count_visual_triangles, fast_panda_urdf
-from clsdp.envs.rollout import tile_cameras, write_atomic_image
+from clsdp.envs.video import tile_cameras, write_image
 
 
 @dataclasses.dataclass
@@ -40,12 +38,5 @@ def compare_profiles(args: CompareArgs) -> Path:
         rows.append(tile_cameras(obs, camera_uids(spec.num_agents)))
         env.close()
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic_image(args.out, np.concatenate(rows, axis=0))
+    write_image(args.out, np.concatenate(rows, axis=0))
     return args.out
-
-
-def run(argv: list[str]) -> None:
-    args = tyro.cli(CompareArgs, args=argv, prog="clsdp render-compare")
-    path = compare_profiles(args)
-    triangles = {"stock": count_visual_triangles(STOCK_URDF), "fast": count_visual_triangles(fast_panda_urdf())}
-    print(f"wrote {path} (top row stock, bottom row fast; Panda visual triangles: {triangles})")

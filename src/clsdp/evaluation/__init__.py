@@ -1,4 +1,4 @@
-"""Evaluation of trained teams; this file exports the results schema (`clsdp.eval/1`) and its metrics."""
+"""Evaluation of trained teams; this file exports the results schema (`clsdp.eval/2`) and its metrics; `evaluate` runs an evaluation, `report` makes the tables."""
 
 from clsdp.evaluation.metrics import parameter_efficiency, success_rate, wilson_interval
 from clsdp.evaluation.results import (

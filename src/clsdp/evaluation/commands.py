@@ -1,112 +1,29 @@
-"""`clsdp eval`: decentralized (or centralized) evaluation of a trained team on fixed seeds.
+"""`clsdp eval` and `clsdp report`: thin tyro layers over `evaluate.run_evaluation` and `report.make_report`.
 
     clsdp eval --task LiftBarrier --method clsdp --checkpoint runs/lift --episodes 100 --workers 2 \
         --out results/LiftBarrier_clsdp.json --video-episodes 0 1
-
-Seeds are `clsdp.seeds.eval_seeds` (disjoint from every demo seed); instructions are the
-held-out phrasings unless `--instruction-split train`. Writes one results file
-(`clsdp.eval/2`, see `clsdp.evaluation.results`) and optional mp4s next to it.
-
-`--seed-split demo` is a labelled diagnostic: it rolls out on the demo seeds 0, 1, ... (the
-scenes the policy was trained on, with the training phrasings unless told otherwise); its
-results file says `"seed_split": "demo"` and `clsdp report` refuses it in its tables.
+    clsdp report --results results/ --out docs/results/report
 """
 
 from __future__ import annotations
 
-import dataclasses
-import subprocess
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Literal
+import shlex
+import sys
 
 import tyro
 
-from clsdp.envs.registry import task_spec
-from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
-from clsdp.evaluation.rollout import RolloutSettings, evaluate
-from clsdp.evaluation.team_factory import METHOD_LABELS, TeamFactory
-from clsdp.seeds import check_demo_seeds, eval_seeds
+from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
+from clsdp.evaluation.report import ReportArgs, ReportError, make_report
+from clsdp.evaluation.results import ResultsFileError
+from clsdp.workers import WorkerStartError
 
 
-@dataclass
-class EvalArgs:
-    """Evaluate one method on one task over the fixed evaluation seeds."""
-
-    task: str
-    checkpoint: Path
-    """Run directory written by `clsdp train` (holds agent<i>/ or joint/)."""
-    method: str = "clsdp"
-    """clsdp | wo_cls | dp | large_dp"""
-    episodes: int = 100
-    seed_offset: int = 0
-    """Start at the offset-th evaluation seed."""
-    seed_split: Literal["eval", "demo"] = "eval"
-    """`eval`: the held-out evaluation seeds. `demo`: the demo seeds (training scenes), a diagnostic."""
-    workers: int = 1
-    instruction_split: str | None = None
-    """`heldout` or `train` phrasings (default: heldout for eval seeds, train for demo seeds)."""
-    sampler: str | None = None
-    """ddpm (default: the checkpoint's) or ddim."""
-    num_inference_steps: int | None = None
-    latent_from: Literal["sample", "mean"] = "sample"
-    """CLS-DP: z sampled from each agent's prior (the method), or the prior's mean (an analysis)."""
-    camera_height: int = 240
-    """Must match the demos the policy was trained on."""
-    camera_width: int = 320
-    max_steps: int | None = None
-    """Override the task's max_episode_steps (smoke runs only)."""
-    out: Path | None = None
-    """Results file (default results/<task>_<method>.json)."""
-    video_episodes: tuple[int, ...] = ()
-    """Indices (into this run's seeds) of the episodes to save as mp4."""
-
-
-def git_commit() -> str:
-    """The checkout's HEAD sha, or "unknown" outside a git checkout."""
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).parent).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
-def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
-    """Evaluate and write the results file; return (path, results)."""
-    spec = task_spec(args.task)
-    factory = TeamFactory(args.checkpoint, args.method, spec.num_agents, args.sampler, args.num_inference_steps,
-                          args.latent_from)
-    info = factory.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
-    seeds = eval_seeds(args.episodes, args.seed_offset) if args.seed_split == "eval" else \
-        list(range(args.seed_offset, args.seed_offset + args.episodes))
-    if args.seed_split == "demo":
-        check_demo_seeds(args.seed_offset, args.episodes)
-    instruction_split = args.instruction_split or ("heldout" if args.seed_split == "eval" else "train")
-    out = args.out or Path("results") / f"{spec.name}_{args.method}.json"
-    settings = RolloutSettings(
-        task=spec.name, team_factory=factory, camera_hw=(args.camera_height, args.camera_width),
-        instruction_split=instruction_split, max_steps=args.max_steps,
-        video_dir=out.parent / "videos" / out.stem if args.video_episodes else None,
-        video_seeds=tuple(seeds[i] for i in args.video_episodes),
-    )
-    episodes = evaluate(settings, seeds, args.workers)
-    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(args).items()}
-    results = EvalResults(
-        task=spec.name, num_agents=spec.num_agents, method=args.method, method_label=METHOD_LABELS.get(args.method, args.method),
-        preset=info["preset"], encoder=info["encoder"], checkpoint=str(args.checkpoint), config=config,
-        commit=git_commit(), instruction_split=instruction_split, seed_split=args.seed_split,
-        parameters=Parameters(deployment=info["deployment_parameters"], training_only=info["training_only_parameters"]),
-        episodes=tuple(Episode(**dataclasses.asdict(e)) for e in episodes),
-    )
-    save_results(results, out)
-    return out, results
-
-
-def run(argv: list[str]) -> None:
+def eval_command(argv: list[str]) -> None:
+    """Evaluate a trained team on the fixed evaluation seeds (JSON + videos)."""
     args = tyro.cli(EvalArgs, args=argv, prog="clsdp eval")
     try:
         out, results = run_evaluation(args)
-    except (ValueError, FileNotFoundError, KeyError) as error:
+    except (ValueError, FileNotFoundError, KeyError, WorkerStartError) as error:
         raise SystemExit(f"clsdp eval: error: {error}") from None
     n = len(results.episodes)
     once = sum(e.success_once for e in results.episodes)
@@ -115,3 +32,16 @@ def run(argv: list[str]) -> None:
     label = " [training seeds: diagnostic]" if results.seed_split == "demo" else ""
     print(f"{results.task} {results.method_label}{label}: success_once {once}/{n}, success_at_end {end}/{n}, "
           f"RoboFactory original {original}/{n} -> {out}")
+
+
+def report_command(argv: list[str]) -> None:
+    """Table II / III (markdown, JSON, plot) from evaluation results files."""
+    args = tyro.cli(ReportArgs, args=argv, prog="clsdp report")
+    command = shlex.join(["clsdp", "report", "--results", *map(str, args.results),
+                          "--out", str(args.out), "--key", args.key])
+    try:
+        make_report(args.results, args.out, args.key, command)
+    except (ResultsFileError, ReportError) as error:
+        print(f"clsdp report: error: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
+    print(f"wrote {args.out}.md, {args.out}.json, {args.out}.png")

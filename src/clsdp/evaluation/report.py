@@ -17,17 +17,12 @@ from __future__ import annotations
 
 import io
 import json
-import shlex
-import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from statistics import fmean
 
-import tyro
-
 from clsdp.atomic import atomic_write
-from clsdp.config import DIAGNOSTIC_METHODS
 from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.metrics import (
     ConditionProgress,
@@ -37,11 +32,10 @@ from clsdp.evaluation.metrics import (
     success_rate,
     wilson_interval,
 )
-from clsdp.evaluation.results import EvalResults, ResultsFileError, load_results_files
+from clsdp.evaluation.results import EvalResults, load_results_files
+from clsdp.methods import METHODS
 
 REPORT_SCHEMA = "clsdp.report/1"
-PREFERRED_METHODS: tuple[str, ...] = ("clsdp", "wo_cls", "dp", "large_dp")
-"""Row order; other methods follow alphabetically."""
 AGENT_GROUPS: dict[int, tuple[str, ...]] = {
     n: tuple(s.name for s in TASK_SPECS.values() if s.num_agents == n)
     for n in dict.fromkeys(s.num_agents for s in TASK_SPECS.values())
@@ -124,8 +118,8 @@ class Report:
 
 
 def method_order(methods: Iterable[str]) -> list[str]:
-    """PREFERRED_METHODS first, in that order, then the others alphabetically."""
-    rank = {m: i for i, m in enumerate(PREFERRED_METHODS)}
+    """Registered methods first, in registration order, then the others alphabetically."""
+    rank = {m: i for i, m in enumerate(METHODS)}
     return sorted(set(methods), key=lambda m: (rank.get(m, len(rank)), m))
 
 
@@ -157,7 +151,7 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
     loaded = sorted(loaded, key=lambda item: item[0].as_posix())
     by_method: dict[str, dict[str, tuple[str, EvalResults]]] = {}
     for path, results in loaded:
-        if results.method in DIAGNOSTIC_METHODS:
+        if results.method in METHODS and METHODS[results.method].diagnostic:
             raise ReportError(f"{path}: method {results.method!r} reads privileged simulator state (a diagnostic); "
                               "it does not belong in the tables")
         if results.seed_split != "eval":
@@ -392,15 +386,3 @@ class ReportArgs:
     """Writes <out>.md, <out>.json and <out>.png."""
     key: SuccessKey = "success_once"
     """Episode flag that counts as success."""
-
-
-def run(argv: list[str]) -> None:
-    args = tyro.cli(ReportArgs, args=argv, prog="clsdp report")
-    command = shlex.join(["clsdp", "report", "--results", *map(str, args.results),
-                          "--out", str(args.out), "--key", args.key])
-    try:
-        make_report(args.results, args.out, args.key, command)
-    except (ResultsFileError, ReportError) as error:
-        print(f"clsdp report: error: {error}", file=sys.stderr)
-        raise SystemExit(2) from None
-    print(f"wrote {args.out}.md, {args.out}.json, {args.out}.png")

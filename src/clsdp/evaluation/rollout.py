@@ -12,20 +12,19 @@ worker runs one thread, so results depend only on the seeds, not on the worker c
 
 from __future__ import annotations
 
-import multiprocessing as mp
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
-import numpy as np
+import gymnasium as gym
 import torch
-from tqdm import tqdm
 
-from clsdp.atomic import atomic_output
 from clsdp.envs.base import camera_uids
 from clsdp.envs.registry import task_spec
-
-TeamFactory = Callable[[], "Team"]  # noqa: F821  (clsdp.evaluation.team.Team)
+from clsdp.envs.render_profile import RENDER_PROFILES
+from clsdp.envs.video import tile_cameras, write_video
+from clsdp.methods.team import Team
+from clsdp.workers import run_in_workers
 
 
 @dataclass(frozen=True)
@@ -33,8 +32,8 @@ class RolloutSettings:
     """Everything an evaluation worker needs to build its env and team."""
 
     task: str
-    team_factory: TeamFactory
-    """Picklable zero-argument callable that builds the team (inside each worker)."""
+    make_team: Callable[[], Team]
+    """Picklable zero-argument callable that builds the team (inside each worker), e.g. a `TeamLoader`."""
     camera_hw: tuple[int, int] = (240, 320)
     instruction_split: str = "heldout"
     render_profile: str = "fast"
@@ -43,6 +42,13 @@ class RolloutSettings:
     """Override the task's max_episode_steps (e.g. for quick smoke runs)."""
     video_dir: Path | None = None
     video_seeds: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        """Refuse a bad camera size or render profile here, before any worker builds an env."""
+        if len(self.camera_hw) != 2 or min(self.camera_hw) < 1:
+            raise ValueError(f"camera_hw must be two sizes >= 1 (height, width), got {self.camera_hw}")
+        if self.render_profile not in RENDER_PROFILES:
+            raise ValueError(f"render_profile must be one of {RENDER_PROFILES}, got {self.render_profile!r}")
 
 
 @dataclass(frozen=True)
@@ -56,18 +62,14 @@ class EpisodeResult:
     first_steps: dict[str, int]
 
 
-_WORKER: dict = {}
-"""The env and team of one evaluation worker process (built once by `_init_worker`)."""
-
-
-def _init_worker(settings: RolloutSettings) -> None:
+def _start_worker(settings: RolloutSettings) -> tuple[gym.Env, Team, RolloutSettings]:  # noqa: F821
+    """A worker's env and team, built once; one torch thread, so results do not depend on the worker count."""
     from clsdp.envs.make import make_env
 
     torch.set_num_threads(1)
-    _WORKER["env"] = make_env(settings.task, obs_mode="rgb", camera_size=settings.camera_hw,
-                              instruction_split=settings.instruction_split, render_profile=settings.render_profile)
-    _WORKER["team"] = settings.team_factory()
-    _WORKER["settings"] = settings
+    env = make_env(settings.task, obs_mode="rgb", camera_size=settings.camera_hw,
+                   instruction_split=settings.instruction_split, render_profile=settings.render_profile)
+    return env, settings.make_team(), settings
 
 
 def agent_generators(seed: int, num_agents: int) -> list[torch.Generator]:
@@ -83,7 +85,7 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
     limit = settings.max_steps or task_spec(settings.task).max_episode_steps
     record = settings.video_dir is not None and seed in settings.video_seeds
     cameras = camera_uids(team.num_agents)
-    frames = [_tile(obs, cameras)] if record else []
+    frames = [tile_cameras(obs, cameras)] if record else []
     first_steps: dict[str, int] = {}
     success, steps = False, 0
     while steps < limit:
@@ -91,14 +93,14 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
         steps += 1
         success = bool(info["success"][0])
         if record:
-            frames.append(_tile(obs, cameras))
+            frames.append(tile_cameras(obs, cameras))
         for name, held in condition_flags(info).items():
             if held:
                 first_steps.setdefault(name, steps)
         if "success" in first_steps and steps - first_steps["success"] >= settings.hold_after_success:
             break
     if record:
-        _write_video(settings.video_dir / f"{task_spec(settings.task).name}_seed{seed}.mp4", frames)
+        write_video(settings.video_dir / f"{task_spec(settings.task).name}_seed{seed}.mp4", frames)
     return EpisodeResult(seed, env.unwrapped.instructions[0], "success" in first_steps, success, steps,
                          "success_original" in first_steps, first_steps)
 
@@ -109,27 +111,16 @@ def condition_flags(info: dict) -> dict[str, bool]:
             if isinstance(v, torch.Tensor) and v.dtype == torch.bool and v.ndim == 1 and k != "fail"}
 
 
-def _tile(obs: dict, cameras: list[str]) -> np.ndarray:
-    return np.concatenate([obs["sensor_data"][c]["rgb"][0].cpu().numpy() for c in cameras], axis=1)
-
-
-def _write_video(path: Path, frames: list[np.ndarray]) -> None:
-    import imageio.v2 as imageio
-
-    with atomic_output(path) as tmp:
-        imageio.mimwrite(tmp, frames, fps=20, macro_block_size=1)
-
-
-def _worker_episode(seed: int) -> EpisodeResult:
-    return run_episode(_WORKER["env"], _WORKER["team"], _WORKER["settings"], seed)
+def _worker_episode(worker: tuple[gym.Env, Team, RolloutSettings], seed: int) -> EpisodeResult:  # noqa: F821
+    """One episode on a worker's (env, team, settings)."""
+    env, team, settings = worker
+    return run_episode(env, team, settings, seed)
 
 
 def evaluate(settings: RolloutSettings, seeds: list[int], workers: int = 1) -> list[EpisodeResult]:
-    """Run every seed (in `workers` spawned processes); results sorted by seed."""
-    if workers <= 0:
-        raise ValueError(f"workers must be positive, got {workers}")
-    results = []
-    with mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(settings,)) as pool:
-        for result in tqdm(pool.imap_unordered(_worker_episode, seeds), total=len(seeds), desc=f"eval {settings.task}"):
-            results.append(result)
+    """Run every seed (in `workers` spawned processes); results sorted by seed.
+
+    Raises `clsdp.workers.WorkerStartError` if a worker cannot build its env or team.
+    """
+    results = run_in_workers(_start_worker, (settings,), _worker_episode, seeds, workers, desc=f"eval {settings.task}")
     return sorted(results, key=lambda r: r.seed)

@@ -1,7 +1,10 @@
-"""`clsdp demos ...`: generate expert demonstrations, or `clsdp demos report` on the experts.
+"""`clsdp demos` and `clsdp demos report`: thin tyro layers over `experts.demos` and `experts.report`.
 
     clsdp demos --task LiftBarrier --num 50 --workers 2 --seed-start 0 --out demos
     clsdp demos report --seeds 100 --workers 2 --out docs/expert_report
+
+A bad option (unknown task or render profile, a size or count below 1) or a worker that cannot
+build its env prints one ``clsdp demos: error: ...`` line and exits non-zero; nothing is written.
 """
 
 from __future__ import annotations
@@ -14,14 +17,27 @@ from clsdp.experts.demos import DemoConfig, generate_demos
 from clsdp.experts.report import ReportConfig, expert_report, markdown_table
 
 
-def run(argv: list[str]) -> None:
-    if argv and argv[0] == "report":
-        config = tyro.cli(ReportConfig, args=argv[1:], prog="clsdp demos report")
-        print(markdown_table(expert_report(config), config))
-        return
+def _fail(prog: str, error: Exception) -> SystemExit:
+    """One error line; a KeyError's message without the quotes `str(KeyError)` adds."""
+    message = error.args[0] if isinstance(error, KeyError) and error.args else error
+    return SystemExit(f"{prog}: error: {message}")
+
+
+def demos_command(argv: list[str]) -> None:
+    """Generate expert demos (ManiSkill h5 + json); prints the manifest."""
     config = tyro.cli(DemoConfig, args=argv, prog="clsdp demos")
     try:
         manifest = generate_demos(config)
-    except (ValueError, RuntimeError, KeyError) as error:
-        raise SystemExit(f"clsdp demos: error: {error}") from None
+    except (ValueError, RuntimeError, KeyError) as error:  # RuntimeError includes clsdp.workers.WorkerStartError
+        raise _fail("clsdp demos", error) from None
     print(json.dumps(manifest, indent=2))
+
+
+def report_command(argv: list[str]) -> None:
+    """Success rate and duration of every task's expert; prints the markdown table."""
+    config = tyro.cli(ReportConfig, args=argv, prog="clsdp demos report")
+    try:
+        summaries = expert_report(config)
+    except (ValueError, RuntimeError, KeyError) as error:
+        raise _fail("clsdp demos report", error) from None
+    print(markdown_table(summaries, config))

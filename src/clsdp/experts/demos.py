@@ -10,19 +10,21 @@ Re-running resumes: seeds with a demo or a failure record are not run again.
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import time
+from contextlib import closing
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
 from clsdp.atomic import atomic_write
 from clsdp.envs.registry import task_spec
 from clsdp.seeds import check_demo_seeds
+from clsdp.workers import run_in_workers
 
-_WORKER_ENV = None
-"""The one env of a worker process (built once by `_init_worker`, reset for every seed)."""
+if TYPE_CHECKING:
+    import gymnasium as gym
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,24 @@ class DemoConfig:
     @property
     def attempts(self) -> int:
         return self.max_attempts if self.max_attempts is not None else 2 * self.num + 10
+
+    def check(self) -> None:
+        """Raise ValueError naming the first bad field (called by `generate_demos`, before any worker).
+
+        Not a `__post_init__`: tyro would turn its error into a multi-line box instead of the
+        command's one error line.
+        """
+        task_spec(self.task)  # KeyError naming the task and the known ones
+        for name in ("num", "workers", "camera_height", "camera_width"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.max_attempts is not None and self.max_attempts < 1:
+            raise ValueError(f"max_attempts must be >= 1, got {self.max_attempts}")
+        check_demo_seeds(self.seed_start, self.attempts)
+        from clsdp.envs.render_profile import RENDER_PROFILES  # imports ManiSkill (seconds): checked last
+
+        if self.render_profile not in RENDER_PROFILES:
+            raise ValueError(f"render_profile must be one of {RENDER_PROFILES}, got {self.render_profile!r}")
 
 
 @dataclass(frozen=True)
@@ -76,20 +96,21 @@ def _known_outcome(task_dir: Path, seed: int) -> SeedOutcome | None:
     return None
 
 
-def _init_worker(config: DemoConfig) -> None:
-    global _WORKER_ENV
+def _start_worker(config: DemoConfig) -> tuple[DemoConfig, gym.Env]:
+    """A worker's config and its one env (reset for every seed it runs)."""
     from clsdp.envs.make import make_env
 
-    _WORKER_ENV = make_env(config.task, obs_mode="rgb", render_profile=config.render_profile,
-                           camera_size=(config.camera_height, config.camera_width))
+    return config, make_env(config.task, obs_mode="rgb", render_profile=config.render_profile,
+                            camera_size=(config.camera_height, config.camera_width))
 
 
-def _run_seed(args: tuple[DemoConfig, int]) -> SeedOutcome:
+def _run_seed(worker: tuple[DemoConfig, gym.Env], seed: int) -> SeedOutcome:
+    """Run the expert on one seed, keep its recording if it succeeded, else write a failure record."""
     from clsdp.experts.record import EpisodeRecorder
     from clsdp.experts.solve import run_expert
 
-    config, seed = args
-    recorder = EpisodeRecorder(_WORKER_ENV, config.task_dir, f"seed_{seed:07d}", f"clsdp scripted expert, seed {seed}")
+    config, env = worker
+    recorder = EpisodeRecorder(env, config.task_dir, f"seed_{seed:07d}", f"clsdp scripted expert, seed {seed}")
     result = run_expert(recorder, seed)
     recorder.finish(keep=result.success)
     outcome = SeedOutcome(seed, result.success, result.steps, result.seconds, result.failure)
@@ -99,11 +120,11 @@ def _run_seed(args: tuple[DemoConfig, int]) -> SeedOutcome:
 
 
 def generate_demos(config: DemoConfig) -> dict:
-    """Run the expert until `config.num` seeds succeeded; return the manifest (also written)."""
-    check_demo_seeds(config.seed_start, config.attempts)
-    if config.num <= 0 or config.workers <= 0:
-        raise ValueError(f"num and workers must be positive, got num={config.num}, workers={config.workers}")
-    config.task_dir.mkdir(parents=True, exist_ok=True)
+    """Run the expert until `config.num` seeds succeeded; return the manifest (also written).
+
+    Raises ValueError / KeyError for a bad config before anything is written or any worker starts.
+    """
+    config.check()
     seeds = range(config.seed_start, config.seed_start + config.attempts)
     outcomes = {s: o for s in seeds if (o := _known_outcome(config.task_dir, s)) is not None}
     start = time.perf_counter()
@@ -112,15 +133,13 @@ def generate_demos(config: DemoConfig) -> dict:
         return _write_manifest(config, outcomes, seeds, time.perf_counter() - start)
     with tqdm(total=config.num, desc=f"{config.task} demos", unit="demo") as bar:
         bar.update(min(config.num, _successes_in_order(outcomes, seeds)))
-        context = mp.get_context("spawn")
-        with context.Pool(config.workers, initializer=_init_worker, initargs=(config,)) as pool:
-            for outcome in pool.imap(_run_seed, ((config, s) for s in todo)):
+        with closing(run_in_workers(_start_worker, (config,), _run_seed, todo, config.workers)) as results:
+            for outcome in results:
                 outcomes[outcome.seed] = outcome
                 bar.n = min(config.num, _successes_in_order(outcomes, seeds))
                 bar.refresh()
                 if _successes_in_order(outcomes, seeds) >= config.num:
-                    pool.terminate()
-                    break
+                    break  # closing() terminates the workers still running
     for partial in config.task_dir.glob(".*.partial.*"):  # episodes cut short by terminate()
         partial.unlink()
     return _write_manifest(config, outcomes, seeds, time.perf_counter() - start)

@@ -7,19 +7,18 @@ worker processes, and writes a markdown table and the same numbers as JSON.
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import statistics
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-
-from tqdm import tqdm
+from typing import TYPE_CHECKING
 
 from clsdp.atomic import atomic_write
 from clsdp.envs.registry import TASK_SPECS, task_spec
+from clsdp.workers import run_in_workers
 
-_WORKER_ENVS: dict = {}
-"""A worker process's envs by task name (built on first use, reset for every seed)."""
+if TYPE_CHECKING:
+    from clsdp.experts.solve import ExpertResult
 
 
 @dataclass(frozen=True)
@@ -47,14 +46,15 @@ class TaskSummary:
     """Failure reason (phase or unmet condition) -> count."""
 
 
-def _run(job: tuple[str, int]):
+def _run(envs: dict, job: tuple[str, int]) -> tuple[str, ExpertResult]:
+    """The expert on one (task, seed); `envs` is the worker's envs by task, built on first use."""
     from clsdp.envs.make import make_env
     from clsdp.experts.solve import run_expert
 
     task, seed = job
-    if task not in _WORKER_ENVS:
-        _WORKER_ENVS[task] = make_env(task, obs_mode="state")
-    return task, run_expert(_WORKER_ENVS[task], seed)
+    if task not in envs:
+        envs[task] = make_env(task, obs_mode="state")
+    return task, run_expert(envs[task], seed)
 
 
 def summarize(task: str, results: list) -> TaskSummary:
@@ -72,12 +72,14 @@ def summarize(task: str, results: list) -> TaskSummary:
 
 def expert_report(config: ReportConfig) -> list[TaskSummary]:
     """Run the experts and write `<out>.md` and `<out>.json`; return the per-task summaries."""
+    for name in ("seeds", "workers"):
+        if getattr(config, name) < 1:
+            raise ValueError(f"{name} must be >= 1, got {getattr(config, name)}")
     names = [task_spec(t).name for t in config.tasks]
     jobs = [(t, s) for t in names for s in range(config.seed_start, config.seed_start + config.seeds)]
     results: dict[str, list] = {t: [] for t in names}
-    with mp.get_context("spawn").Pool(config.workers) as pool:
-        for task, result in tqdm(pool.imap_unordered(_run, jobs), total=len(jobs), desc="expert episodes"):
-            results[task].append(result)
+    for task, result in run_in_workers(dict, (), _run, jobs, config.workers, desc="expert episodes"):
+        results[task].append(result)
     summaries = [summarize(t, sorted(results[t], key=lambda r: r.seed)) for t in names]
     _write(config, summaries)
     return summaries

@@ -9,7 +9,6 @@ with stop-gradient, so it needs only the agent's local observation window and th
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Literal
 
 import torch
@@ -18,6 +17,7 @@ from diffusers.utils.torch_utils import randn_tensor
 from torch import nn
 from torch.nn import functional as F
 
+from clsdp.config.models import ActionExpertConfig, DiffusionConfig
 from clsdp.constants import (
     ACTION,
     ACTION_IS_PAD,
@@ -28,33 +28,10 @@ from clsdp.constants import (
     PRIOR_MEAN,
     PRIV_OBJECT_POSE,
 )
-from clsdp.data.normalizer import Normalizer
 from clsdp.models.contextualizer import ContextualizerPrior, sample_gaussian
-from clsdp.models.dims import TaskDims
-from clsdp.models.encoders import ImageFeatureEncoder, ImageHeadConfig, ResNetConfig
-from clsdp.models.unet import ConditionalUnet1D, UNetConfig
-
-
-@dataclass
-class DiffusionConfig:
-    """diffusers scheduler settings, passed through by `make_noise_scheduler`."""
-
-    num_train_timesteps: int = 100
-    """K (paper: 100)."""
-    beta_schedule: str = "squaredcos_cap_v2"
-    prediction_type: Literal["epsilon", "sample"] = "epsilon"
-    clip_sample: bool = True
-    clip_sample_range: float = 1.0
-    sampler: Literal["ddpm", "ddim"] = "ddpm"
-    """Reverse process used by `generate_actions` (DDPM runs all K steps)."""
-    num_inference_steps: int = 100
-    """Reverse steps; must be K for DDPM, may be fewer for DDIM."""
-
-    def __post_init__(self) -> None:
-        if self.sampler == "ddpm" and self.num_inference_steps != self.num_train_timesteps:
-            raise ValueError("DDPM runs all K steps: set num_inference_steps = num_train_timesteps or use ddim")
-        if not 0 < self.num_inference_steps <= self.num_train_timesteps:
-            raise ValueError(f"num_inference_steps must be in [1, {self.num_train_timesteps}]")
+from clsdp.models.encoders import ImageFeatureEncoder
+from clsdp.models.unet import ConditionalUnet1D
+from clsdp.normalizer import Normalizer
 
 
 def make_noise_scheduler(cfg: DiffusionConfig, sampler: str | None = None) -> DDPMScheduler | DDIMScheduler:
@@ -109,47 +86,6 @@ def reverse_diffusion(
     return x
 
 
-@dataclass
-class ActionExpertConfig:
-    """The stage-2 policy network of one agent."""
-
-    dims: TaskDims = field(default_factory=TaskDims)
-    image_encoder: ResNetConfig = field(default_factory=ResNetConfig)
-    image_head: ImageHeadConfig = field(default_factory=ImageHeadConfig)
-    """Pooling of the image feature map and training-time image augmentation."""
-    image_feature_dim: int = 768
-    """Per-frame image feature after the ResNet's MLP."""
-    unet: UNetConfig = field(default_factory=UNetConfig)
-    diffusion: DiffusionConfig = field(default_factory=DiffusionConfig)
-    latent_dim: int = 256
-    """Dimension of z; must equal the contextualizer's."""
-    use_latent: bool = True
-    """False = the "w/o CLS" ablation: no prior, no cross-attention blocks."""
-    observation: Literal["image", "state"] = "image"
-    """`image`: own camera + own qpos (every method of the paper). `state`: own qpos + the objects'
-    privileged poses instead of the image, a diagnostic that tells a vision problem from a control
-    problem (it reads the simulator's state, so it is neither decentralized nor in any table)."""
-
-    def __post_init__(self) -> None:
-        levels = len(self.unet.down_dims) - 1
-        if self.dims.horizon % (2**levels):
-            raise ValueError(f"horizon={self.dims.horizon} must be divisible by 2**{levels} (U-Net down-samplings)")
-        if self.latent_dim <= 0:
-            raise ValueError(f"latent_dim must be > 0, got {self.latent_dim}")
-        if self.observation == "state" and (self.use_latent or self.dims.object_pose_dim == 0):
-            raise ValueError("the state-only policy needs dims.object_pose_dim > 0 and use_latent=False")
-
-    @property
-    def global_cond_dim(self) -> int:
-        """FiLM observation condition: L frames of (image feature or object poses, + qpos)."""
-        return self.dims.history * (self.frame_feature_dim + self.dims.state_dim)
-
-    @property
-    def frame_feature_dim(self) -> int:
-        """Per-frame observation feature: the image feature (F) or the objects' poses (K * 7)."""
-        return self.image_feature_dim if self.observation == "image" else self.dims.object_pose_dim
-
-
 class ActionExpert(nn.Module):
     """eps-prediction diffusion over the normalized action chunk, conditioned on obs and z."""
 
@@ -170,8 +106,8 @@ class ActionExpert(nn.Module):
             feats = self.normalizer.normalize(PRIV_OBJECT_POSE, batch[PRIV_OBJECT_POSE])  # (B, L, K * 7)
         else:
             images = batch[OBS_IMAGE]
-            b, l = images.shape[:2]
-            feats = self.image_encoder(images.flatten(0, 1)).view(b, l, -1)  # (B, L, F)
+            b, steps = images.shape[:2]  # B, L
+            feats = self.image_encoder(images.flatten(0, 1)).view(b, steps, -1)  # (B, L, F)
         state = self.normalizer.normalize(OBS_STATE, batch[OBS_STATE])  # (B, L, d_s)
         return torch.cat([feats, state], dim=-1).flatten(1)  # (B, L * (F + d_s))
 

@@ -5,7 +5,7 @@ action chunk (B, H, N * d_a) with the same pieces as the CLS-DP action-expert: t
 `ImageFeatureEncoder`, the conditional 1D U-Net (FiLM only: no latent, no cross-attention), the
 diffusers scheduler factory and the masked noise-prediction loss. It is built from the same
 `ActionExpertConfig` as CLS-DP (`use_latent=False`); LargeDP is the same class with a larger
-config (see `clsdp.config.apply_method`).
+config (see `clsdp.methods.large_dp`).
 
 Image encoders: one ResNet per camera (not shared), as diffusion_policy's image workspaces
 (`share_rgb_model: False`) and lerobot's `use_separate_rgb_encoder_per_camera` option do: the
@@ -28,11 +28,12 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from clsdp.config.models import ActionExpertConfig
 from clsdp.constants import ACTION, ACTION_IS_PAD, OBS_IMAGE, OBS_STATE
-from clsdp.data.normalizer import Normalizer
-from clsdp.models.action_expert import ActionExpertConfig, diffusion_loss, make_noise_scheduler, reverse_diffusion
+from clsdp.models.action_expert import diffusion_loss, make_noise_scheduler, reverse_diffusion
 from clsdp.models.encoders import ImageFeatureEncoder
 from clsdp.models.unet import ConditionalUnet1D
+from clsdp.normalizer import Normalizer
 
 JOINT_OBS_KEYS = (OBS_IMAGE, OBS_STATE)
 """What the centralized policy reads from `CentralizedTeam.joint_view` (no instruction: DP is
@@ -82,11 +83,11 @@ class CentralizedDP(nn.Module):
     def global_condition(self, batch: dict) -> torch.Tensor:
         """OBS_IMAGE (B, N, L, 3, h, w), OBS_STATE (B, N, L, d_s) -> (B, N * L * (F + d_s))."""
         images = batch[OBS_IMAGE]
-        b, n, l = images.shape[:3]
+        b, n, steps = images.shape[:3]  # B, N, L
         if n != len(self.image_encoders):
             raise ValueError(f"batch has {n} cameras, the model was built for {len(self.image_encoders)} agents")
         feats = torch.stack(
-            [enc(images[:, i].flatten(0, 1)).view(b, l, -1) for i, enc in enumerate(self.image_encoders)], dim=1
+            [enc(images[:, i].flatten(0, 1)).view(b, steps, -1) for i, enc in enumerate(self.image_encoders)], dim=1
         )  # (B, N, L, F)
         state = self.normalizer.normalize(OBS_STATE, batch[OBS_STATE])  # (B, N, L, d_s)
         return torch.cat([feats, state], dim=-1).flatten(1)  # (B, N * L * (F + d_s))

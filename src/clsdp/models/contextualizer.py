@@ -21,48 +21,14 @@ Stage 2 keeps only `ContextualizerPrior`, frozen.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import torch
 from diffusers.utils.torch_utils import randn_tensor
 from torch import nn
 
+from clsdp.config.models import ContextualizerConfig
 from clsdp.constants import INSTRUCTION, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_IS_PAD, PRIV_FUTURE_STATES
-from clsdp.data.normalizer import Normalizer
-from clsdp.models.dims import TaskDims
-from clsdp.models.encoders import PriorEncoderConfig, build_prior_encoders
-
-
-@dataclass
-class ContextualizerConfig:
-    """Sizes of the prior, kinematics encoder and decoder, and the KL schedule."""
-
-    dims: TaskDims = field(default_factory=TaskDims)
-    prior_encoders: PriorEncoderConfig = field(default_factory=PriorEncoderConfig)
-    latent_dim: int = 256
-    """Dimension of z (paper: 256)."""
-    d_model: int = 768
-    """Width of all contextualizer Transformers (paper feature size: 768)."""
-    n_heads: int = 8
-    fusion_layers: int = 2
-    """Text-to-image cross-attention + text self-attention layers in the prior."""
-    encoder_layers: int = 4
-    """Layers of the multi-agent kinematics encoder."""
-    decoder_layers: int = 4
-    dropout: float = 0.1
-    kl_beta: float = 0.1
-    """Final weight of KL(q || p)."""
-    kl_warmup_fraction: float = 0.4
-    """beta rises linearly from 0 to `kl_beta` over this fraction of the training steps."""
-
-    def __post_init__(self) -> None:
-        if self.latent_dim <= 0:
-            raise ValueError(f"latent_dim must be > 0, got {self.latent_dim}")
-        if self.d_model % self.n_heads:
-            raise ValueError(f"d_model={self.d_model} must be divisible by n_heads={self.n_heads}")
-        if not 0.0 <= self.kl_warmup_fraction <= 1.0:
-            raise ValueError(f"kl_warmup_fraction must be in [0, 1], got {self.kl_warmup_fraction}")
-
+from clsdp.models.encoders import build_prior_encoders
+from clsdp.normalizer import Normalizer
 
 ACTIVE_KL_NATS = 0.01
 """A latent dimension whose mean KL(q || p) exceeds this many nats counts as active."""

@@ -17,10 +17,10 @@ from collections import deque
 import torch
 from torch import nn
 
+from clsdp.config.dims import TaskDims
 from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_STATE, PRIV_OBJECT_POSE
 from clsdp.models.action_expert import CLSDPAgent
 from clsdp.models.centralized import JOINT_OBS_KEYS, CentralizedDP, joint_window_to_batch
-from clsdp.models.dims import TaskDims
 
 
 class ChunkedPolicy(ABC):

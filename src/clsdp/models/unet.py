@@ -9,32 +9,11 @@ only — the up-sampling stages see z only through the skip connections (CLS-DP 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 from torch import nn
 
-
-@dataclass
-class UNetConfig:
-    """Layout of the 1D U-Net."""
-
-    down_dims: tuple[int, ...] = (256, 512, 1024)
-    """Channels per level; the chunk is halved between consecutive levels."""
-    kernel_size: int = 5
-    n_groups: int = 8
-    """GroupNorm groups in every conv block."""
-    step_embed_dim: int = 128
-    """Width of the sinusoidal diffusion-step embedding."""
-    attn_heads: int = 8
-    """Heads of the z cross-attention blocks (each level's channels must be divisible by it)."""
-    latent_tokens: int = 4
-    """z (B, Z) is projected to this many context tokens for cross-attention."""
-
-    def __post_init__(self) -> None:
-        for c in self.down_dims:
-            if c % self.n_groups or c % self.attn_heads:
-                raise ValueError(f"down_dims {self.down_dims} must be divisible by n_groups and attn_heads")
+from clsdp.config.models import UNetConfig
 
 
 def sinusoidal_embedding(t: torch.Tensor, dim: int) -> torch.Tensor:
@@ -106,7 +85,7 @@ class ConditionalUnet1D(nn.Module):
 
         dims = (input_dim, *cfg.down_dims)
         self.down = nn.ModuleList()
-        for i, (c_in, c_out) in enumerate(zip(dims[:-1], dims[1:])):
+        for i, (c_in, c_out) in enumerate(zip(dims[:-1], dims[1:], strict=True)):
             last = i == len(cfg.down_dims) - 1
             self.down.append(nn.ModuleDict({
                 "res1": res(c_in, c_out), "res2": res(c_out, c_out), "attn": attn(c_out),
@@ -115,7 +94,7 @@ class ConditionalUnet1D(nn.Module):
         c_mid = cfg.down_dims[-1]
         self.mid = nn.ModuleDict({"res1": res(c_mid, c_mid), "attn": attn(c_mid), "res2": res(c_mid, c_mid)})
         self.up = nn.ModuleList()
-        ups = list(zip(cfg.down_dims[:-1], cfg.down_dims[1:]))[::-1]
+        ups = list(zip(cfg.down_dims[:-1], cfg.down_dims[1:], strict=True))[::-1]
         for c_skip_out, c_in in ups:
             self.up.append(nn.ModuleDict({
                 "res1": res(2 * c_in, c_skip_out), "res2": res(c_skip_out, c_skip_out),

@@ -1,7 +1,4 @@
-"""CLS-DP training: one loop for both stages (`loop`), the stages (`stages`), checkpoints with exact
-resume (`checkpoint`), EMA (`ema`), data order (`data`), synthetic data (`synthetic`), the
-`clsdp train` CLI (`cli`) and benchmarks (`bench`).
-
-Nothing is imported here: `clsdp.config` imports `clsdp.training.config`, and eager re-exports
-would make that a circular import.
-"""
+"""Training: one loop for every stage of every method (`loop`), a method's stage built through its
+spec (`stages`), the training job behind `clsdp train` (`train`), checkpoint writing with exact
+resume (`checkpoint`), EMA (`ema`), data and batch order (`data`), synthetic data (`synthetic`)
+and the validation measurements (`validation`)."""

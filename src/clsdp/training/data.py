@@ -8,15 +8,19 @@ exact batch sequence of an uninterrupted run without loading the skipped samples
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import dataclasses
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import torch
 from torch.utils.data import Dataset, Sampler
 
+from clsdp.config.dims import TaskDims
 from clsdp.constants import PRIV_FUTURE_STATES, PRIV_OBJECT_POSE, agent_uid
-from clsdp.data.normalizer import Normalizer
-from clsdp.models.dims import TaskDims
+from clsdp.normalizer import Normalizer
+from clsdp.runs.layout import CAMERA_HW
 from clsdp.training.synthetic import SyntheticAgentDataset, SyntheticJointDataset
 
 
@@ -34,7 +38,13 @@ def make_dataset(
     from clsdp.data.store import normalizer_path
 
     ds = WindowedAgentDataset(path, agent_index, dims.history, dims.horizon, dims.image_size, split=split)
-    return ds, Normalizer.load(normalizer_path(Path(path), agent_uid(agent_index)))
+    return ds, _load_normalizer(normalizer_path(Path(path), agent_uid(agent_index)))
+
+
+def _load_normalizer(path: Path) -> Normalizer:
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: normalizer missing; rebuild the dataset with `clsdp data build`")
+    return Normalizer.load(path)
 
 
 def make_joint_dataset(
@@ -49,7 +59,37 @@ def make_joint_dataset(
     from clsdp.data.store import JOINT_NORMALIZER, normalizer_path
 
     ds = JointWindowedDataset(path, dims.history, dims.horizon, dims.image_size, split=split)
-    return ds, Normalizer.load(normalizer_path(Path(path), JOINT_NORMALIZER))
+    return ds, _load_normalizer(normalizer_path(Path(path), JOINT_NORMALIZER))
+
+
+@dataclass(frozen=True)
+class TrainingData:
+    """A stage's training and validation windows, their normalizer, and where they came from."""
+
+    train: Dataset
+    val: Dataset | None
+    normalizer: Normalizer
+    provenance: dict[str, Any]
+    """Checkpoint config entries about the data: the demos' camera size (empty for synthetic data)."""
+
+    def map(self, fn: Callable[[Dataset], Dataset]) -> TrainingData:
+        """Both splits passed through `fn` (e.g. a method's `prepare_data`)."""
+        return dataclasses.replace(self, train=fn(self.train), val=None if self.val is None else fn(self.val))
+
+
+def open_training_data(path: Path | None, joint: bool, agent: int | None, dims: TaskDims,
+                       synthetic_samples: int = 0) -> TrainingData:
+    """Agent `agent`'s windows (or the joint ones) of both splits; `path=None` is synthetic (no val split)."""
+    make = (lambda split: make_joint_dataset(path, dims, synthetic_samples, split)) if joint else \
+        (lambda split: make_dataset(path, agent, dims, synthetic_samples, split))
+    train, normalizer = make("train")
+    if path is None:
+        return TrainingData(train, None, normalizer, {})
+    try:
+        val = make("val")[0]
+    except ValueError:  # the dataset has no validation episodes
+        val = None
+    return TrainingData(train, val, normalizer, {CAMERA_HW: list(train.store.meta.source_image_hw)})
 
 
 def dataset_num_agents(dataset: Dataset) -> int:

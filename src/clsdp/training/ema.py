@@ -13,7 +13,7 @@ from contextlib import contextmanager
 import torch
 from torch import nn
 
-from clsdp.training.config import EMAConfig
+from clsdp.config.training import EMAConfig
 
 
 class EMA:

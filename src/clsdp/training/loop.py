@@ -25,16 +25,10 @@ from torch.utils.data import DataLoader, Dataset
 from tqdm.auto import tqdm
 
 from clsdp.config import ExperimentConfig
-from clsdp.training.checkpoint import (
-    MODEL_FILE,
-    TrainingState,
-    latest_checkpoint,
-    load_training_state,
-    load_weights,
-    model_state,
-    save_checkpoint,
-)
-from clsdp.training.config import TrainConfig
+from clsdp.config.training import TrainConfig
+from clsdp.runs.checkpoints import load_weights, model_state
+from clsdp.runs.layout import MODEL_FILE, latest_checkpoint
+from clsdp.training.checkpoint import TrainingState, load_training_state, save_checkpoint
 from clsdp.training.data import EpochBatchSampler
 from clsdp.training.ema import EMA, ema_weights
 from clsdp.training.validation import Evaluator
@@ -148,6 +142,29 @@ def _restore(run_dir: Path, model: nn.Module, ema: EMA, opt: Any, sched: Any, ac
     return state.step
 
 
+def _trim_metrics(path: Path, last_step: int) -> None:
+    """Rewrite `path` atomically with only its rows up to `last_step`, the checkpoint resumed from.
+
+    A killed run logged steps past its last checkpoint; the resumed run logs them again. A torn
+    last line (killed mid-write) is dropped; any other unreadable row is an error naming the line.
+    """
+    from clsdp.atomic import atomic_write  # local import: this module's import block stays untouched
+
+    if not path.exists():
+        return
+    kept = []
+    for number, line in enumerate(path.read_text().splitlines(keepends=True), start=1):
+        if not line.endswith("\n"):
+            break
+        try:
+            step = json.loads(line)["step"]
+        except (json.JSONDecodeError, KeyError, TypeError) as error:
+            raise ValueError(f"{path}:{number}: not a metrics row with a step ({error!r})") from None
+        if step <= last_step:
+            kept.append(line)
+    atomic_write(path, "".join(kept))
+
+
 def _save(acc: Accelerator, run_dir: Path, model: nn.Module, ema: EMA, opt: Any, sched: Any,
           step: int, config: ExperimentConfig, stage: Stage) -> Path:
     with ema_weights(model, ema):
@@ -184,6 +201,8 @@ def train(stage: Stage, dataset: Dataset, run_dir: Path, config: ExperimentConfi
     ema = EMA(model, cfg.ema)
     torch.manual_seed(cfg.seed * 1000 + acc.process_index)  # per-process noise; restored on resume
     step = _restore(run_dir, model, ema, opt, sched, acc) if resume else 0
+    if resume and acc.is_main_process:
+        _trim_metrics(run_dir / METRICS_FILE, step)
     ddp_model, opt = acc.prepare(model, opt)
     logger = _Logger(run_dir, acc.is_main_process)
     bar = tqdm(total=total, initial=step, desc=stage.name, disable=not acc.is_main_process, dynamic_ncols=True)

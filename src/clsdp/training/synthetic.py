@@ -15,6 +15,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from clsdp.config.dims import TaskDims
 from clsdp.constants import (
     ACTION,
     ACTION_IS_PAD,
@@ -25,8 +26,7 @@ from clsdp.constants import (
     PRIV_FUTURE_IS_PAD,
     PRIV_FUTURE_STATES,
 )
-from clsdp.data.normalizer import Normalizer
-from clsdp.models.dims import TaskDims
+from clsdp.normalizer import Normalizer
 
 INSTRUCTIONS = ("lift the pot together", "pass the cube to the other arm")
 

@@ -20,8 +20,8 @@ import torch
 from torch import nn
 from torch.utils.data import DataLoader, Dataset
 
+from clsdp.config.dims import TaskDims
 from clsdp.diagnostics.open_loop import open_loop_error
-from clsdp.models.dims import TaskDims
 
 Evaluator = Callable[[nn.Module, int, int], dict[str, float]]
 """(model with EMA weights, step, total steps) -> scalars to log."""

@@ -45,7 +45,7 @@ class StackCubesEnv(MultiArmTableEnv):
 
     def _build_objects(self) -> None:
         names = ("cubeA", "cubeB", "cubeC")[: self.num_agents]
-        self.cubes = [build_cube(self.scene, name, color) for name, color in zip(names, self.CUBE_COLORS)]
+        self.cubes = [build_cube(self.scene, name, color) for name, color in zip(names, self.CUBE_COLORS, strict=False)]
         self.goal = build_goal_disc(self.scene, self.GOAL_RADIUS)
 
     def task_actors(self) -> dict[str, Actor]:
@@ -56,7 +56,7 @@ class StackCubesEnv(MultiArmTableEnv):
         goal_x = self.episode_uniform(env_idx, [self.GOAL_X_RANGE[0]], [self.GOAL_X_RANGE[1]])
         goal_p = torch.cat([goal_x, torch.zeros(b, 1, device=self.device), torch.full((b, 1), 1e-3, device=self.device)], dim=1)
         self.place_actor(self.goal, goal_p, torch.tensor(GOAL_DISC_Q, device=self.device).repeat(b, 1))
-        for cube, ((x0, x1), (y0, y1)) in zip(self.cubes, self.CUBE_RANGES):
+        for cube, ((x0, x1), (y0, y1)) in zip(self.cubes, self.CUBE_RANGES, strict=True):
             xy = self.episode_uniform(env_idx, [x0, y0], [x1, y1])
             p = torch.cat([xy, torch.full((b, 1), CUBE_HALF_SIZE, device=self.device)], dim=1)
             self.place_actor(cube, p, self.episode_yaw_quaternions(env_idx))

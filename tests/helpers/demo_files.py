@@ -79,7 +79,7 @@ def write_demo_file(
         env_info=dict(env_id=env_id, env_kwargs=dict(obs_mode="rgb", control_mode=control_mode), max_episode_steps=500),
         commit_info=None,
         source_type="motionplanning",
-        source_desc="clsdp.data.testing fixture",
+        source_desc="helpers.demo_files fixture",
         episodes=episodes,
     )
     h5_path.with_suffix(".json").write_text(json.dumps(sidecar, indent=2))

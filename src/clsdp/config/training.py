@@ -1,4 +1,4 @@
-"""Optimization settings of one training stage (both stages use the same loop and dataclass)."""
+"""Optimization settings of one training stage (every stage of every method uses the same loop and dataclass)."""
 
 from __future__ import annotations
 
@@ -43,7 +43,11 @@ class TrainConfig:
     ema: EMAConfig = field(default_factory=EMAConfig)
 
     def __post_init__(self) -> None:
-        if self.steps <= 0 or self.batch_size <= 0 or self.lr <= 0:
-            raise ValueError("steps, batch_size and lr must be > 0")
+        for name in ("steps", "batch_size", "lr", "checkpoint_every", "log_every"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"TrainConfig.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("warmup_steps", "eval_every", "num_workers"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)}")
         if self.epochs is not None and self.epochs <= 0:
-            raise ValueError(f"epochs must be > 0, got {self.epochs}")
+            raise ValueError(f"TrainConfig.epochs must be > 0, got {self.epochs}")

@@ -1,4 +1,4 @@
-"""`clsdp export`: a trained run's deployed policies only, small enough to ship or share.
+"""Export a trained run's deployed policies only, small enough to ship or share (`clsdp export`).
 
     clsdp export --checkpoint outputs/liftbarrier_cpu/clsdp --method clsdp --num-agents 2 \
         --out pretrained/LiftBarrier_clsdp --command "bash scripts/liftbarrier_cpu.sh"
@@ -16,44 +16,36 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import tyro
-
-from clsdp.config import is_centralized
-from clsdp.training.checkpoint import (
-    CONFIG_FILE,
-    EMA_FILE,
-    latest_policy_checkpoint,
-    policy_run_dir,
-    training_only_parameters,
-)
-
+from clsdp.methods import DEFAULT_METHOD, MethodName, get_method
+from clsdp.runs.checkpoints import latest_method_checkpoint
+from clsdp.runs.layout import CONFIG_FILE, EMA_FILE, policy_run_dirs
+from clsdp.runs.team import training_only_parameters
 
 DEPLOYMENT_MANIFEST = "deployment.json"
 
 
 def export_deployment(run_root: Path, method: str, num_agents: int, out: Path, provenance: dict[str, Any]) -> Path:
     """Copy the deployed policies of a run root (latest checkpoint's config.json + EMA weights only)
-    into `out`, in the run layout `load_team_policies` reads, plus a manifest with `provenance`
+    into `out`, in the run layout `load_policies` reads, plus a manifest with `provenance`
     (the command that trained it, the commit, ...). Training state and raw weights are left out.
 
-    The stage-1 kinematics encoder/decoder are training-only and not exported: the manifest keeps
-    their parameter count. Written to a temp folder and renamed into place.
+    Training-only modules (CLS-DP's stage-1 kinematics encoder/decoder) are not exported: the
+    manifest keeps their parameter count. Written to a temp folder and renamed into place.
     """
+    spec = get_method(method)
     out = Path(out)
     tmp = out.with_name(f".{out.name}.partial")
     shutil.rmtree(tmp, ignore_errors=True)
-    agents = [None] if is_centralized(method) else list(range(num_agents))
     files = {}
-    for agent in agents:
-        run_dir = policy_run_dir(run_root, method, agent)
-        ckpt = latest_policy_checkpoint(run_dir, method)
+    for run_dir in policy_run_dirs(run_root, spec, num_agents):
+        ckpt = latest_method_checkpoint(run_dir, spec.name)
         target = tmp / ckpt.relative_to(Path(run_root))
         target.mkdir(parents=True)
         for name in (CONFIG_FILE, EMA_FILE):
             shutil.copy2(ckpt / name, target / name)
         files[str(run_dir.relative_to(run_root))] = str(ckpt.name)
-    manifest = {"method": method, "num_agents": num_agents, "checkpoints": files,
-                "training_only_parameters": training_only_parameters(run_root, method, num_agents), **provenance}
+    manifest = {"method": spec.name, "num_agents": num_agents, "checkpoints": files,
+                "training_only_parameters": training_only_parameters(run_root, spec, num_agents), **provenance}
     (tmp / DEPLOYMENT_MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
     shutil.rmtree(out, ignore_errors=True)
     tmp.rename(out)
@@ -67,24 +59,10 @@ class ExportArgs:
     checkpoint: Path
     """Run root written by `clsdp train`."""
     out: Path
-    method: str = "clsdp"
+    method: MethodName = DEFAULT_METHOD
     num_agents: int = 2
     command: str = ""
     """The command that trained the run (recorded in deployment.json)."""
     camera_height: int = 128
     """Head-camera size of the demos it was trained on (evaluation must render the same)."""
     camera_width: int = 128
-
-
-def run(argv: list[str]) -> None:
-    from clsdp.evaluation.commands import git_commit
-
-    args = tyro.cli(ExportArgs, args=argv, prog="clsdp export")
-    try:
-        out = export_deployment(args.checkpoint, args.method, args.num_agents, args.out,
-                                {"trained_by": args.command, "exported_at_commit": git_commit(), "source": str(args.checkpoint),
-                                 "camera_hw": [args.camera_height, args.camera_width]})
-    except (ValueError, FileNotFoundError) as error:
-        raise SystemExit(f"clsdp export: error: {error}") from None
-    size = sum(f.stat().st_size for f in out.rglob("*") if f.is_file())
-    print(f"wrote {out} ({size / 1e6:.1f} MB)")

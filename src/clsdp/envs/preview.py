@@ -1,4 +1,4 @@
-"""`clsdp rollout`: a short rollout of one task that writes a video and every agent's camera.
+"""A short preview rollout of one task (`clsdp rollout`) that writes a video and every agent's camera.
 
 The arms follow a deterministic joint-space sweep around their initial pose (no policy), which
 is enough to check the scene, the cameras and the render profile. Writes, under `--out`:
@@ -11,20 +11,18 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import imageio.v2 as imageio
 import numpy as np
-import tyro
 from tqdm import trange
 
-from clsdp.atomic import atomic_output
 from clsdp.constants import agent_uid
 from clsdp.envs.base import camera_uids
 from clsdp.envs.make import make_env
 from clsdp.envs.registry import task_spec
+from clsdp.envs.video import tile_cameras, write_image, write_video
 
 
 @dataclasses.dataclass
-class RolloutArgs:
+class PreviewArgs:
     """Run a short scripted rollout and save its camera images."""
 
     task: str = "LiftBarrier"
@@ -47,17 +45,7 @@ def sweep_action(init_qpos: np.ndarray, step: int, num_steps: int) -> np.ndarray
     return np.concatenate([arm, [np.cos(2 * np.pi * step / max(num_steps, 1))]]).astype(np.float32)
 
 
-def tile_cameras(obs: dict, cameras: list[str]) -> np.ndarray:
-    """(H, W * n, 3) uint8: the first env's images of `cameras`, side by side."""
-    return np.concatenate([obs["sensor_data"][c]["rgb"][0].cpu().numpy() for c in cameras], axis=1)
-
-
-def write_atomic_image(path: Path, image: np.ndarray) -> None:
-    with atomic_output(path) as tmp:
-        imageio.imwrite(tmp, image)
-
-
-def rollout(args: RolloutArgs) -> dict[str, Path]:
+def preview(args: PreviewArgs) -> dict[str, Path]:
     """Run the rollout; return the written files by kind (``video`` and one per camera)."""
     spec = task_spec(args.task)
     env = make_env(spec.name, obs_mode="rgb", render_profile=args.render_profile,
@@ -70,7 +58,7 @@ def rollout(args: RolloutArgs) -> dict[str, Path]:
         obs, _ = env.reset(seed=args.seed)
         for cam in cameras:
             written[cam] = args.out / f"{stem}_{cam}.png"
-            write_atomic_image(written[cam], obs["sensor_data"][cam]["rgb"][0].cpu().numpy())
+            write_image(written[cam], obs["sensor_data"][cam]["rgb"][0].cpu().numpy())
         mounts = env.unwrapped.ARM_MOUNTS
         frames = [tile_cameras(obs, cameras)]
         for step in trange(args.steps, desc=f"{spec.name} rollout"):
@@ -80,11 +68,5 @@ def rollout(args: RolloutArgs) -> dict[str, Path]:
     finally:
         env.close()
     written["video"] = args.out / f"{stem}.mp4"
-    with atomic_output(written["video"]) as tmp:
-        imageio.mimwrite(tmp, frames, fps=20, macro_block_size=1)
+    write_video(written["video"], frames)
     return written
-
-
-def run(argv: list[str]) -> None:
-    for kind, path in rollout(tyro.cli(RolloutArgs, args=argv)).items():
-        print(f"{kind:<20} {path}")

@@ -1,8 +1,8 @@
 """A team of policies behind one interface, and the observation views each one may read.
 
 A *decentralized* team holds one policy per agent; the runner hands agent i only its own head
-camera, its own qpos and the shared instruction (`LOCAL_OBS_KEYS`), and refuses a policy that
-asks for more. A *centralized* team holds one policy over every agent's camera and qpos that
+camera, its own qpos and the shared instruction (`LOCAL_OBS_KEYS`, or the keys its method's spec
+allows), and refuses a policy that asks for more. A *centralized* team holds one policy over every agent's camera and qpos that
 returns the joint action. Images go through the same resize as the dataset build.
 """
 
@@ -16,6 +16,7 @@ import torch
 
 from clsdp.constants import ACTION_DIM, INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_OBJECT_POSE, agent_uid
 from clsdp.data.images import resize_frames
+from clsdp.models.parameters import total_parameters
 from clsdp.models.policy import ChunkedPolicy
 
 
@@ -45,11 +46,10 @@ class Team(ABC):
 class DecentralizedTeam(Team):
     """N independent policies; policy i sees only agent i's local observation."""
 
-    allowed_keys: tuple[str, ...] = LOCAL_OBS_KEYS
-
-    def __init__(self, policies: list[ChunkedPolicy]) -> None:
+    def __init__(self, policies: list[ChunkedPolicy], allowed_keys: tuple[str, ...] = LOCAL_OBS_KEYS) -> None:
+        self.allowed_keys = allowed_keys
         for i, policy in enumerate(policies):
-            extra = set(policy.observation_keys) - set(self.allowed_keys)
+            extra = set(policy.observation_keys) - set(allowed_keys)
             if extra:
                 raise ValueError(f"policy of {agent_uid(i)} asks for non-local observation keys {sorted(extra)}")
         self.policies = policies
@@ -78,7 +78,7 @@ class DecentralizedTeam(Team):
         }
 
     def parameter_count(self) -> int:
-        return sum(sum(p.numel() for p in policy.model.parameters()) for policy in self.policies)
+        return total_parameters(*(policy.model for policy in self.policies))
 
 
 class PrivilegedStateTeam(DecentralizedTeam):
@@ -87,23 +87,11 @@ class PrivilegedStateTeam(DecentralizedTeam):
     Not decentralized (the poses come from the simulator), so never part of a method comparison.
     """
 
-    allowed_keys = (*LOCAL_OBS_KEYS, PRIV_OBJECT_POSE)
-
     def local_view(self, env: Any, obs: dict, agent_index: int) -> dict:
         view = super().local_view(env, obs, agent_index)
         if PRIV_OBJECT_POSE in self.policies[agent_index].observation_keys:
             view[PRIV_OBJECT_POSE] = env.unwrapped.recorded_object_poses().float().cpu()
         return view
-
-
-def team_for(policies: list[ChunkedPolicy] | ChunkedPolicy, num_agents: int) -> Team:
-    """The team that runs `policies`: centralized for one policy, privileged-state when a policy
-    reads object poses, decentralized otherwise."""
-    if not isinstance(policies, list):
-        return CentralizedTeam(policies, num_agents)
-    if any(PRIV_OBJECT_POSE in p.observation_keys for p in policies):
-        return PrivilegedStateTeam(policies)
-    return DecentralizedTeam(policies)
 
 
 class CentralizedTeam(Team):
@@ -132,4 +120,4 @@ class CentralizedTeam(Team):
         return {agent_uid(i): joint[i * ACTION_DIM : (i + 1) * ACTION_DIM] for i in range(self.num_agents)}
 
     def parameter_count(self) -> int:
-        return sum(p.numel() for p in self.policy.model.parameters())
+        return total_parameters(self.policy.model)

@@ -1,0 +1,115 @@
+"""`ExperimentConfig` (everything needed to rebuild one method's models) and its JSON form.
+
+Every checkpoint writes `to_dict(cfg)` as config.json; `from_dict` rebuilds it, and
+`apply_overrides` changes dotted-path fields through the same round-trip so that every
+component config's own validation runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from clsdp.atomic import atomic_write
+from clsdp.config.dims import TaskDims
+from clsdp.config.models import ActionExpertConfig, ContextualizerConfig
+from clsdp.config.training import TrainConfig
+
+
+@dataclass
+class ExperimentConfig:
+    """A preset's component configs, turned into one method by `clsdp.methods.configure`."""
+
+    preset: str
+    contextualizer: ContextualizerConfig
+    action_expert: ActionExpertConfig
+    stage1: TrainConfig = field(default_factory=lambda: TrainConfig(batch_size=512))
+    stage2: TrainConfig = field(default_factory=TrainConfig)
+    method: str | None = None
+    """The registered method (`clsdp.methods`); None for a preset before a method is applied."""
+
+    def __post_init__(self) -> None:
+        if self.contextualizer.dims != self.action_expert.dims:
+            raise ValueError("contextualizer.dims and action_expert.dims must be equal")
+        if self.action_expert.use_latent and self.contextualizer.latent_dim != self.action_expert.latent_dim:
+            raise ValueError("contextualizer.latent_dim and action_expert.latent_dim must be equal")
+
+    @property
+    def dims(self) -> TaskDims:
+        return self.action_expert.dims
+
+    @property
+    def prior_encoder_name(self) -> str:
+        """The contextualizer prior's encoders, or `none` for a policy without a latent (no prior)."""
+        return self.contextualizer.prior_encoders.name if self.action_expert.use_latent else "none"
+
+    def with_dims(self, **changes: int) -> ExperimentConfig:
+        """Copy with TaskDims fields replaced in both model configs (e.g. num_agents from the data)."""
+        dims = dataclasses.replace(self.dims, **changes)
+        return dataclasses.replace(
+            self,
+            contextualizer=dataclasses.replace(self.contextualizer, dims=dims),
+            action_expert=dataclasses.replace(self.action_expert, dims=dims),
+        )
+
+
+def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
+    """`cfg` with dotted-path fields replaced, e.g. ``action_expert.diffusion.prediction_type=sample``.
+
+    Values are parsed as JSON when they parse (numbers, booleans, lists), else kept as strings;
+    the result is rebuilt through `from_dict`, so every config's own validation runs.
+    """
+    data = to_dict(cfg)
+    for item in overrides:
+        path, sep, raw = item.partition("=")
+        if not sep:
+            raise ValueError(f"override {item!r} is not of the form field.path=value")
+        *parents, leaf = path.split(".")
+        node = data
+        for i, key in enumerate(parents):
+            if not isinstance(node.get(key), dict):
+                raise ValueError(f"override {item!r}: {'.'.join(parents[: i + 1])} is not a config section")
+            node = node[key]
+        if leaf not in node:
+            raise ValueError(f"override {item!r}: no field {leaf!r} in {'.'.join(parents) or 'the config'}")
+        try:
+            node[leaf] = json.loads(raw)
+        except json.JSONDecodeError:
+            node[leaf] = raw
+    return from_dict(data)
+
+
+def to_dict(cfg: ExperimentConfig) -> dict[str, Any]:
+    """JSON-ready dict; `prior_encoder_name` is added for readers (ignored by `from_dict`)."""
+    return {**dataclasses.asdict(cfg), "prior_encoder_name": cfg.prior_encoder_name}
+
+
+def _build(tp: Any, value: Any) -> Any:
+    """Rebuild a value of annotated type `tp` from its JSON form (dataclasses, tuples, unions)."""
+    if dataclasses.is_dataclass(tp):
+        hints = typing.get_type_hints(tp)
+        names = {f.name for f in dataclasses.fields(tp)}
+        return tp(**{k: _build(hints[k], v) for k, v in value.items() if k in names})
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        return tuple(value)
+    if origin in (typing.Union, types.UnionType):
+        for arg in typing.get_args(tp):
+            if dataclasses.is_dataclass(arg) and isinstance(value, dict):
+                return _build(arg, value)
+    return value
+
+
+def from_dict(data: dict[str, Any]) -> ExperimentConfig:
+    """Inverse of `to_dict`."""
+    return _build(ExperimentConfig, data)
+
+
+def save_config(cfg: ExperimentConfig, path: str | Path, extra: dict[str, Any] | None = None) -> None:
+    """Write `to_dict(cfg)` (plus `extra`, e.g. the stage) as indented JSON, atomically."""
+    atomic_write(Path(path), json.dumps({**to_dict(cfg), **(extra or {})}, indent=2))

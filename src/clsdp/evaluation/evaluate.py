@@ -1,0 +1,96 @@
+"""Evaluate a trained team on fixed seeds and write its results file (`clsdp eval`).
+
+    clsdp eval --task LiftBarrier --method clsdp --checkpoint runs/lift --episodes 100 --workers 2 \
+        --out results/LiftBarrier_clsdp.json --video-episodes 0 1
+
+Seeds are `clsdp.seeds.eval_seeds` (disjoint from every demo seed); instructions are the
+held-out phrasings unless `--instruction-split train`. Writes one results file
+(`clsdp.eval/2`, see `clsdp.evaluation.results`) and optional mp4s next to it.
+
+`--seed-split demo` is a labelled diagnostic: it rolls out on the demo seeds 0, 1, ... (the
+scenes the policy was trained on, with the training phrasings unless told otherwise); its
+results file says `"seed_split": "demo"` and `clsdp report` refuses it in its tables.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from clsdp.envs.registry import task_spec
+from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
+from clsdp.evaluation.rollout import RolloutSettings, evaluate
+from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, get_method
+from clsdp.provenance import git_commit
+from clsdp.runs.team import TeamLoader, check_camera
+from clsdp.seeds import check_demo_seeds, eval_seeds
+
+
+@dataclass
+class EvalArgs:
+    """Evaluate one method on one task over the fixed evaluation seeds."""
+
+    task: str
+    checkpoint: Path
+    """Run directory written by `clsdp train` (holds agent<i>/ or joint/)."""
+    method: MethodName = DEFAULT_METHOD
+    """A registered method (`clsdp.methods`)."""
+    episodes: int = 100
+    seed_offset: int = 0
+    """Start at the offset-th evaluation seed."""
+    seed_split: Literal["eval", "demo"] = "eval"
+    """`eval`: the held-out evaluation seeds. `demo`: the demo seeds (training scenes), a diagnostic."""
+    workers: int = 1
+    instruction_split: str | None = None
+    """`heldout` or `train` phrasings (default: heldout for eval seeds, train for demo seeds)."""
+    sampler: str | None = None
+    """ddpm (default: the checkpoint's) or ddim."""
+    num_inference_steps: int | None = None
+    latent_from: Literal["sample", "mean"] = "sample"
+    """CLS-DP: z sampled from each agent's prior (the method), or the prior's mean (an analysis)."""
+    camera_height: int = 240
+    """Must match the demos the policy was trained on."""
+    camera_width: int = 320
+    max_steps: int | None = None
+    """Override the task's max_episode_steps (smoke runs only)."""
+    out: Path | None = None
+    """Results file (default results/<task>_<method>.json)."""
+    video_episodes: tuple[int, ...] = ()
+    """Indices (into this run's seeds) of the episodes to save as mp4."""
+
+
+def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
+    """Evaluate and write the results file; return (path, results)."""
+    if args.episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {args.episodes}")
+    spec = task_spec(args.task)
+    method = get_method(args.method)
+    loader = TeamLoader(args.checkpoint, method.name, spec.num_agents,
+                        DeploySettings(args.sampler, args.num_inference_steps, args.latent_from))
+    seeds = eval_seeds(args.episodes, args.seed_offset) if args.seed_split == "eval" else \
+        list(range(args.seed_offset, args.seed_offset + args.episodes))
+    if args.seed_split == "demo":
+        check_demo_seeds(args.seed_offset, args.episodes)
+    instruction_split = args.instruction_split or ("heldout" if args.seed_split == "eval" else "train")
+    out = args.out or Path("results") / f"{spec.name}_{args.method}.json"
+    settings = RolloutSettings(
+        task=spec.name, make_team=loader, camera_hw=(args.camera_height, args.camera_width),
+        instruction_split=instruction_split, max_steps=args.max_steps,
+        video_dir=out.parent / "videos" / out.stem if args.video_episodes else None,
+        video_seeds=tuple(seeds[i] for i in args.video_episodes),
+    )
+    check_camera(args.checkpoint, method, spec.num_agents, (args.camera_height, args.camera_width))
+    info = loader.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
+    episodes = evaluate(settings, seeds, args.workers)
+    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(args).items()}
+    results = EvalResults(
+        task=spec.name, num_agents=spec.num_agents, method=method.name, method_label=method.label,
+        preset=info["preset"], encoder=info["encoder"], checkpoint=str(args.checkpoint), config=config,
+        commit=git_commit(), instruction_split=instruction_split, seed_split=args.seed_split,
+        parameters=Parameters(deployment=info["deployment_parameters"], training_only=info["training_only_parameters"]),
+        episodes=tuple(Episode(**dataclasses.asdict(e)) for e in episodes),
+    )
+    save_results(results, out)
+    return out, results

@@ -1,0 +1,95 @@
+"""Load a trained (or exported) run's deployed policies as the `Team` its method's spec drives.
+
+`TeamLoader` is picklable, so each evaluation worker process loads the team once; `describe`
+loads it in the parent first, so a bad run fails before any worker starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from clsdp.constants import ACTION_DIM
+from clsdp.methods import DeploySettings, MethodSpec, get_method
+from clsdp.methods.team import Team
+from clsdp.models.policy import ChunkedPolicy
+from clsdp.runs.checkpoints import check_compatible, latest_method_checkpoint, load_stage_model, read_checkpoint_config
+from clsdp.runs.layout import CAMERA_HW, policy_run_dirs
+
+
+def load_policies(run_root: Path, spec: MethodSpec, num_agents: int, settings: DeploySettings = DeploySettings(),
+                  action_dim: int = ACTION_DIM, use_ema: bool = True) -> list[ChunkedPolicy]:
+    """The deployed policies of a run root for a task with `num_agents` arms: one per agent
+    (<root>/agent<i>/<policy stage>) or the centralized one (<root>/joint/<policy stage>), each
+    from its latest checkpoint. Raises when a checkpoint's method, agent count or action dim differ."""
+    policies = []
+    for run_dir in policy_run_dirs(run_root, spec, num_agents):
+        ckpt = latest_method_checkpoint(run_dir, spec.name)
+        model = load_stage_model(ckpt, spec.policy_stage, num_agents, action_dim, use_ema)
+        policies.append(spec.make_policy(model, settings))
+    return policies
+
+
+def training_only_parameters(run_root: Path, spec: MethodSpec, num_agents: int) -> int:
+    """Parameters trained but not deployed, summed over the team (sizes from each policy's config)."""
+    total = 0
+    for run_dir in policy_run_dirs(run_root, spec, num_agents):
+        ckpt = latest_method_checkpoint(run_dir, spec.name)
+        cfg = read_checkpoint_config(ckpt)[0]
+        check_compatible(cfg, ckpt, num_agents, None)
+        total += spec.training_only_parameters(cfg)
+    return total
+
+
+def trained_camera_hw(run_root: Path, spec: MethodSpec, num_agents: int) -> tuple[int, int] | None:
+    """[height, width] of the demo cameras the run's policies were trained on, or None when unrecorded.
+
+    Read from each policy checkpoint's config (runs trained since the entry exists); all must agree.
+    """
+    sizes = set()
+    for run_dir in policy_run_dirs(run_root, spec, num_agents):
+        ckpt = latest_method_checkpoint(run_dir, spec.name)
+        hw = read_checkpoint_config(ckpt)[1].get(CAMERA_HW)
+        if hw is not None:
+            sizes.add(tuple(hw))
+    if len(sizes) > 1:
+        raise ValueError(f"{run_root}: the policies were trained on different camera sizes {sorted(sizes)}")
+    return next(iter(sizes), None)
+
+
+def check_camera(run_root: Path, spec: MethodSpec, num_agents: int, camera_hw: tuple[int, int]) -> None:
+    """Refuse an evaluation camera size that differs from the one the policies were trained on."""
+    trained = trained_camera_hw(run_root, spec, num_agents)
+    if trained is not None and tuple(camera_hw) != trained:
+        raise ValueError(f"camera {camera_hw[0]}x{camera_hw[1]} (--camera-height/--camera-width) differs from the "
+                         f"{trained[0]}x{trained[1]} demo cameras the policies of {run_root} were trained on")
+
+
+@dataclass(frozen=True)
+class TeamLoader:
+    """Calling it loads the run's deployed policies into their method's `Team`."""
+
+    run_dir: Path
+    method: str
+    num_agents: int
+    settings: DeploySettings = DeploySettings()
+
+    @property
+    def spec(self) -> MethodSpec:
+        return get_method(self.method)
+
+    def __call__(self) -> Team:
+        return self.spec.make_team(load_policies(self.run_dir, self.spec, self.num_agents, self.settings), self.num_agents)
+
+    def describe(self) -> dict[str, Any]:
+        """Preset, encoder name and parameter counts of the run (loads it, so a bad run fails early)."""
+        team = self()
+        first = latest_method_checkpoint(policy_run_dirs(self.run_dir, self.spec, self.num_agents)[0], self.method)
+        cfg = read_checkpoint_config(first)[0]
+        return {
+            "preset": cfg.preset,
+            "encoder": self.spec.encoder_description(cfg),
+            "deployment_parameters": team.parameter_count(),
+            "training_only_parameters": training_only_parameters(self.run_dir, self.spec, self.num_agents),
+        }

@@ -1,0 +1,183 @@
+"""Train one stage of a registered method, for one agent, all agents, or the joint policy.
+
+    clsdp train contextualizer --dataset data/LiftBarrier.zarr --out runs/lift --preset cpu
+    clsdp train action-expert  --dataset data/LiftBarrier.zarr --out runs/lift --preset cpu
+    clsdp train action-expert --method wo_cls --dataset data/LiftBarrier.zarr --out runs/lift-wo-cls
+    clsdp train action-expert --method dp     --dataset data/LiftBarrier.zarr --out runs/lift-dp
+    clsdp train contextualizer --synthetic --agent 0 --steps 50 --out runs/smoke [--resume]
+    accelerate launch --multi_gpu --num_processes 2 -m clsdp.cli train contextualizer ...
+
+`run_training(TrainJob(...))` is the library call behind `clsdp train`. The method's spec
+(`clsdp.methods`) says which stages it has, whether it is one joint policy (<out>/joint/<stage>/)
+or one per agent (<out>/agent<i>/<stage>/), and builds the stage's model; a stage after the
+first is built from the latest checkpoint of the stage before it (under `--contextualizer-run`
+or `--out`). All methods share the preset's hyperparameters and the one training loop; the
+method is recorded in every checkpoint's config.json.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+from accelerate import Accelerator
+
+from clsdp.config import PRESETS, ExperimentConfig, PresetName, apply_overrides
+from clsdp.methods import DEFAULT_METHOD, MethodName, MethodSpec, StageName, configure, get_method
+from clsdp.runs.checkpoints import check_compatible, read_checkpoint_config
+from clsdp.runs.layout import latest_checkpoint, stage_run_dir
+from clsdp.training.data import TrainingData, dataset_num_agents, dataset_object_pose_dim, open_training_data
+from clsdp.training.loop import Stage, make_accelerator, train
+from clsdp.training.stages import build_stage
+from clsdp.training.validation import ValidationData, make_evaluator
+
+
+class TrainError(ValueError):
+    """A training job that cannot run as asked (the message names the option, file or stage)."""
+
+
+@dataclass
+class TrainJob:
+    """Train one stage of a method for one agent or all agents of a task."""
+
+    stage: Annotated[StageName, tyro.conf.Positional]
+    """Which stage to train (a method's later stage needs its earlier one trained)."""
+    method: MethodName = DEFAULT_METHOD
+    """A registered method (`clsdp.methods`); only `clsdp` has the contextualizer stage."""
+    out: Path = Path("runs/clsdp")
+    """Run root; each agent/stage gets <out>/agent<i>/<stage>/ (or <out>/joint/<stage>/)."""
+    dataset: Path | None = None
+    """Dataset folder written by `clsdp data build`."""
+    synthetic: bool = False
+    """Use tiny synthetic data instead of --dataset (smoke tests)."""
+    synthetic_samples: int = 256
+    synthetic_agents: int = 2
+    preset: PresetName = "cpu"
+    agent: str = "all"
+    """Agent index, or `all`."""
+    pretrained_path: str | None = None
+    """Override the prior encoder's local path (e.g. a SigLIP folder for `paper`)."""
+    steps: int | None = None
+    epochs: int | None = None
+    batch_size: int | None = None
+    lr: float | None = None
+    warmup_steps: int | None = None
+    checkpoint_every: int | None = None
+    eval_every: int | None = None
+    """Validation loss + open-loop error every this many steps (0 = off; needs validation episodes)."""
+    log_every: int | None = None
+    seed: int | None = None
+    num_workers: int | None = None
+    resume: bool = False
+    """Continue from the latest checkpoint of the run (same step, lr, beta, RNG, batch order)."""
+    contextualizer_run: Path | None = None
+    """Run root holding the previous stage's checkpoints (CLS-DP's contextualizer; default: --out)."""
+    override: tuple[str, ...] = ()
+    """Preset fields to change, as dotted paths: `--override action_expert.diffusion.prediction_type=sample
+    stage2.ema.power=0.75`. Recorded in every checkpoint's config.json like the rest of the config."""
+
+
+_TRAIN_OVERRIDES = ("steps", "epochs", "batch_size", "lr", "warmup_steps", "checkpoint_every", "eval_every", "log_every",
+                    "seed", "num_workers")
+
+
+def experiment_config(job: TrainJob, spec: MethodSpec, num_agents: int, object_pose_dim: int = 0) -> ExperimentConfig:
+    """The preset for the task's data as `spec`'s method, with the job's overrides on this stage's TrainConfig."""
+    preset = PRESETS[job.preset]().with_dims(num_agents=num_agents, object_pose_dim=object_pose_dim)
+    cfg = configure(preset, spec.name)
+    if job.pretrained_path:
+        enc = dataclasses.replace(cfg.contextualizer.prior_encoders, pretrained_path=job.pretrained_path)
+        cfg = dataclasses.replace(cfg, contextualizer=dataclasses.replace(cfg.contextualizer, prior_encoders=enc))
+    if job.override:
+        cfg = apply_overrides(cfg, list(job.override))
+    field = "stage2" if job.stage == spec.policy_stage else "stage1"
+    changes = {k: getattr(job, k) for k in _TRAIN_OVERRIDES if getattr(job, k) is not None}
+    return dataclasses.replace(cfg, **{field: dataclasses.replace(getattr(cfg, field), **changes)})
+
+
+def _agents(job: TrainJob, spec: MethodSpec, num_agents: int) -> list[int | None]:
+    if spec.centralized:
+        if job.agent != "all":
+            raise TrainError(f"method {spec.name!r} is one centralized policy; drop --agent")
+        return [None]
+    if job.agent == "all":
+        return list(range(num_agents))
+    if not job.agent.isdigit() or not 0 <= int(job.agent) < num_agents:
+        raise TrainError(f"--agent {job.agent!r}: give `all` or an index in 0..{num_agents - 1}")
+    return [int(job.agent)]
+
+
+def _check_resume(job: TrainJob, run_dir: Path, cfg: ExperimentConfig) -> None:
+    last = latest_checkpoint(run_dir)
+    if job.resume and last is not None:
+        found = read_checkpoint_config(last)[0]
+        check_compatible(found, last, cfg.dims.num_agents, cfg.dims.action_dim)
+        if found.method != cfg.method:
+            raise TrainError(f"--resume: {last} is a {found.method!r} run, not {cfg.method!r}")
+
+
+def _previous_checkpoint(job: TrainJob, spec: MethodSpec, agent: int | None) -> Path | None:
+    """The latest checkpoint of the stage before `job.stage` (None for a method's first stage)."""
+    index = spec.stages.index(job.stage)
+    if index == 0:
+        return None
+    previous = spec.stages[index - 1]
+    run_dir = stage_run_dir(job.contextualizer_run or job.out, spec, previous, agent)
+    ckpt = latest_checkpoint(run_dir)
+    if ckpt is None:
+        raise TrainError(f"no {previous} checkpoint under {run_dir}; train the {previous} stage first")
+    return ckpt
+
+
+def _with_validation(stage: Stage, job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, data: TrainingData) -> Stage:
+    """Attach the validation loss (+ open-loop error for the deployed policy) when the run asks for it."""
+    train_cfg = spec.train_config(cfg, job.stage)
+    if not train_cfg.eval_every:
+        return stage
+    episodes = data.train if hasattr(data.train, "episodes") else None  # synthetic data has no episodes
+    validation = ValidationData(val=data.val, train=episodes, batch_size=min(32, train_cfg.batch_size))
+    dims = cfg.dims if job.stage == spec.policy_stage else None
+    return dataclasses.replace(stage, evaluate=make_evaluator(validation, stage.loss_kwargs, dims))
+
+
+def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int | None, acc: Accelerator) -> dict:
+    """Train `job.stage` of one agent (or the joint policy); returns the run summary (also summary.json)."""
+    data = open_training_data(job.dataset, spec.centralized, agent, cfg.dims, job.synthetic_samples)
+    run_dir = stage_run_dir(job.out, spec, job.stage, agent)
+    _check_resume(job, run_dir, cfg)
+    stage = build_stage(job.stage, cfg, data.normalizer, _previous_checkpoint(job, spec, agent))
+    stage = dataclasses.replace(stage, extra_config={**stage.extra_config, **data.provenance})
+    data = data.map(lambda ds: spec.prepare_data(job.stage, ds, stage.model))
+    stage = _with_validation(stage, job, spec, cfg, data)
+    summary = {"agent": "joint" if agent is None else agent, "method": cfg.method, "stage": job.stage,
+               **train(stage, data.train, run_dir, cfg, job.resume, acc)}
+    if acc.is_main_process:
+        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def run_training(job: TrainJob, accelerator: Accelerator | None = None) -> list[dict]:
+    """Train `job.stage` for every asked agent (or the joint policy); one summary per run."""
+    spec = get_method(job.method)
+    if job.stage not in spec.stages:
+        raise TrainError(f"method {spec.name!r} has no {job.stage} stage; it trains only {' and '.join(spec.stages)}")
+    if job.preset not in PRESETS:
+        raise TrainError(f"preset {job.preset!r}: choose one of {', '.join(PRESETS)}")
+    if job.synthetic:
+        num_agents, object_pose_dim = job.synthetic_agents, 0
+        job = dataclasses.replace(job, dataset=None)
+    elif job.dataset is None:
+        raise TrainError("give --dataset <folder from `clsdp data build`> or --synthetic")
+    elif not Path(job.dataset).is_dir():
+        raise TrainError(f"--dataset {job.dataset}: no such folder (build one with `clsdp data build`)")
+    else:
+        first = open_training_data(job.dataset, False, 0, PRESETS[job.preset]().dims).train
+        num_agents, object_pose_dim = dataset_num_agents(first), dataset_object_pose_dim(first)
+    cfg = experiment_config(job, spec, num_agents, object_pose_dim)
+    agents = _agents(job, spec, num_agents)
+    acc = accelerator or make_accelerator()
+    return [train_one(job, spec, cfg, agent, acc) for agent in agents]

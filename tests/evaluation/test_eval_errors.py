@@ -1,0 +1,66 @@
+"""`clsdp eval` on bad runs or arguments: one clear line naming the file or field, before any worker starts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from clsdp.cli import main
+from clsdp.data.build import BuildConfig, build_dataset
+from clsdp.runs.layout import EMA_FILE, latest_checkpoint
+from helpers.demo_files import write_demo_file
+
+FAST = ["--method", "wo_cls", "--steps", "1", "--batch-size", "2", "--warmup-steps", "0", "--checkpoint-every", "1",
+        "--log-every", "1"]
+
+
+@pytest.fixture(scope="module")
+def run_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 1-step "w/o CLS" run trained on a dataset of 12 x 16 demo cameras."""
+    root = tmp_path_factory.mktemp("eval_errors")
+    h5 = write_demo_file(root / "demos", steps=(20, 24))
+    build_dataset(BuildConfig(demos=(h5,), out=root / "dataset.zarr", image_size=64, val_ratio=0.0))
+    main(["train", "action-expert", *FAST, "--dataset", str(root / "dataset.zarr"), "--out", str(root / "run")])
+    return root / "run"
+
+
+def _error(argv: list[str]) -> str:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["eval", "--task", "LiftBarrier", "--method", "wo_cls", *argv])
+    message = str(exit_info.value.code)
+    assert message.startswith("clsdp eval: error: ") and "\n" not in message, message
+    return message
+
+
+def test_zero_episodes_is_refused_before_loading(tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    message = _error(["--checkpoint", str(tmp_path / "no_run"), "--episodes", "0", "--out", str(out)])
+    assert "episodes must be >= 1, got 0" in message and not out.exists()
+
+
+def test_a_camera_size_other_than_the_demos_is_refused(run_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    message = _error(["--checkpoint", str(run_root), "--episodes", "1", "--camera-height", "240", "--camera-width",
+                      "320", "--out", str(out)])
+    assert "camera 240x320" in message and "12x16 demo cameras" in message and not out.exists()
+
+
+def test_a_zero_camera_size_is_refused(run_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    message = _error(["--checkpoint", str(run_root), "--episodes", "1", "--camera-height", "0", "--camera-width", "0",
+                      "--out", str(out)])
+    assert "camera" in message and not out.exists()
+
+
+def test_truncated_weights_name_the_file(run_root: Path, tmp_path: Path) -> None:
+    import shutil
+
+    copy = tmp_path / "run"
+    shutil.copytree(run_root, copy)
+    ema = latest_checkpoint(copy / "agent0" / "action-expert") / EMA_FILE
+    ema.write_bytes(ema.read_bytes()[:100])
+    out = tmp_path / "r.json"
+    message = _error(["--checkpoint", str(copy), "--episodes", "1", "--camera-height", "12", "--camera-width", "16",
+                      "--out", str(out)])
+    assert f"{ema}: unreadable weights" in message and not out.exists()
