@@ -24,8 +24,7 @@ from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
 from clsdp.evaluation.report import make_report
 from clsdp.experts.demos import DemoConfig, generate_demos
 from clsdp.methods import DEFAULT_METHOD, get_method
-from clsdp.runs.export import DEPLOYMENT_MANIFEST
-from clsdp.runs.layout import stage_run_dir
+from clsdp.runs.layout import DEPLOYMENT_MANIFEST, stage_run_dir
 from clsdp.training.train import TrainJob, run_training
 
 PRETRAINED_DIR = Path(__file__).resolve().parents[2] / "pretrained"

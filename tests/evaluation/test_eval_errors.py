@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -54,8 +55,6 @@ def test_a_zero_camera_size_is_refused(run_root: Path, tmp_path: Path) -> None:
 
 
 def test_truncated_weights_name_the_file(run_root: Path, tmp_path: Path) -> None:
-    import shutil
-
     copy = tmp_path / "run"
     shutil.copytree(run_root, copy)
     ema = latest_checkpoint(copy / "agent0" / "action-expert") / EMA_FILE
@@ -64,3 +63,21 @@ def test_truncated_weights_name_the_file(run_root: Path, tmp_path: Path) -> None
     message = _error(["--checkpoint", str(copy), "--episodes", "1", "--camera-height", "12", "--camera-width", "16",
                       "--out", str(out)])
     assert f"{ema}: unreadable weights" in message and not out.exists()
+
+
+def test_an_exported_team_without_recorded_cameras_is_checked_against_its_manifest(run_root: Path,
+                                                                                     tmp_path: Path) -> None:
+    import json
+
+    from clsdp.runs.layout import CAMERA_HW, CONFIG_FILE, DEPLOYMENT_MANIFEST
+
+    copy = tmp_path / "shipped"
+    shutil.copytree(run_root, copy)
+    for agent in ("agent0", "agent1"):  # an export made before checkpoints recorded their cameras
+        config = latest_checkpoint(copy / agent / "action-expert") / CONFIG_FILE
+        raw = json.loads(config.read_text())
+        raw.pop(CAMERA_HW)
+        config.write_text(json.dumps(raw))
+    (copy / DEPLOYMENT_MANIFEST).write_text(json.dumps({CAMERA_HW: [12, 16]}))
+    message = _error(["--checkpoint", str(copy), "--episodes", "1", "--out", str(tmp_path / "r.json")])
+    assert "camera 240x320" in message and "12x16 demo cameras" in message

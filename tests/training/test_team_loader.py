@@ -117,7 +117,8 @@ def test_mismatches_give_clear_errors(tmp_path: Path, tiny_cfg: ExperimentConfig
 
 def test_an_exported_team_loads_like_its_run_and_holds_only_deployment_files(tmp_path: Path,
                                                                               tiny_cfg: ExperimentConfig) -> None:
-    from clsdp.runs.export import DEPLOYMENT_MANIFEST, export_deployment
+    from clsdp.runs.export import export_deployment
+    from clsdp.runs.layout import DEPLOYMENT_MANIFEST
 
     torch.manual_seed(0)
     cfg = _train_method(tiny_cfg, "clsdp", tmp_path / "run")

@@ -18,10 +18,8 @@ from typing import Any
 
 from clsdp.methods import DEFAULT_METHOD, MethodName, get_method
 from clsdp.runs.checkpoints import latest_method_checkpoint
-from clsdp.runs.layout import CONFIG_FILE, EMA_FILE, policy_run_dirs
+from clsdp.runs.layout import CONFIG_FILE, DEPLOYMENT_MANIFEST, EMA_FILE, policy_run_dirs
 from clsdp.runs.team import training_only_parameters
-
-DEPLOYMENT_MANIFEST = "deployment.json"
 
 
 def export_deployment(run_root: Path, method: str, num_agents: int, out: Path, provenance: dict[str, Any]) -> Path:

@@ -55,7 +55,9 @@ def policy_run_dirs(root: Path, spec: MethodSpec, num_agents: int) -> list[Path]
 
 
 CAMERA_HW = "camera_hw"
-"""Checkpoint config entry: [height, width] of the demo cameras the policy was trained on."""
+"""Checkpoint config (and deployment manifest) entry: [height, width] of the demo cameras the policy was trained on."""
+DEPLOYMENT_MANIFEST = "deployment.json"
+"""The manifest of an exported team (`clsdp export`), at its root."""
 
 
 def agent_of(run_dir: Path) -> int | None:

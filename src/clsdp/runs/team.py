@@ -6,6 +6,7 @@ loads it in the parent first, so a bad run fails before any worker starts.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -15,7 +16,7 @@ from clsdp.methods import DeploySettings, MethodSpec, get_method
 from clsdp.methods.team import Team
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.runs.checkpoints import check_compatible, latest_method_checkpoint, load_stage_model, read_checkpoint_config
-from clsdp.runs.layout import CAMERA_HW, policy_run_dirs
+from clsdp.runs.layout import CAMERA_HW, DEPLOYMENT_MANIFEST, policy_run_dirs
 
 
 def load_policies(run_root: Path, spec: MethodSpec, num_agents: int, settings: DeploySettings = DeploySettings(),
@@ -45,7 +46,8 @@ def training_only_parameters(run_root: Path, spec: MethodSpec, num_agents: int) 
 def trained_camera_hw(run_root: Path, spec: MethodSpec, num_agents: int) -> tuple[int, int] | None:
     """[height, width] of the demo cameras the run's policies were trained on, or None when unrecorded.
 
-    Read from each policy checkpoint's config (runs trained since the entry exists); all must agree.
+    Read from each policy checkpoint's config (runs trained since the entry exists; all must
+    agree), else from an exported team's deployment manifest.
     """
     sizes = set()
     for run_dir in policy_run_dirs(run_root, spec, num_agents):
@@ -55,6 +57,10 @@ def trained_camera_hw(run_root: Path, spec: MethodSpec, num_agents: int) -> tupl
             sizes.add(tuple(hw))
     if len(sizes) > 1:
         raise ValueError(f"{run_root}: the policies were trained on different camera sizes {sorted(sizes)}")
+    manifest = Path(run_root) / DEPLOYMENT_MANIFEST
+    if not sizes and manifest.is_file():
+        hw = json.loads(manifest.read_text()).get(CAMERA_HW)
+        return None if hw is None else tuple(hw)
     return next(iter(sizes), None)
 
 
