@@ -26,7 +26,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("diagnostics",),
     ("training",),
     ("evaluation",),
-    ("bench", "quickstart", "info"),
+    ("bench", "benchmark", "quickstart", "info", "analysis"),
     ("commands", "cli"),
 )
 """architecture.md's layers, bottom first: a module may import its own package and lower layers only."""
@@ -78,8 +78,8 @@ def test_a_method_name_lives_in_its_own_module_only(name: str) -> None:
     """No module besides the method's own (and the registry) spells a method's name."""
     home = Path(sys.modules[type(METHODS[name]).__module__].__file__)
     allowed = {home, SRC / "methods" / "registry.py"}
-    if name == PROGRAM:  # CLS-DP's method name is also the program's: these spell the program
-        allowed |= {SRC / "evaluation" / "commands.py", SRC / "envs" / "render_profile.py"}
+    if name == PROGRAM:  # CLS-DP's method name is also the program's, which provenance.py spells
+        allowed.add(SRC / "provenance.py")
     found = [p.relative_to(SRC) for p in SRC.rglob("*.py") if p not in allowed and name in _string_literals(p)]
     assert not found, f"method name {name!r} appears in {found}"
 

@@ -44,6 +44,10 @@ COMMANDS: dict[str, Command] = {
                                   "Open-loop action error of a trained run on its demos."),
     "diagnose curves": Command("clsdp.diagnostics.commands:curves_command",
                                "Learning curves (open-loop error against training steps) from metrics.jsonl."),
+    "analyze attribution": Command("clsdp.analysis.commands:attribution_command",
+                                   "Integrated Gradients maps of the action chunk over an agent's camera."),
+    "analyze attention": Command("clsdp.analysis.commands:attention_command",
+                                 "Text-vs-image attention mass of the contextualizer prior."),
     "bench env": Command("clsdp.bench.commands:env_command", "Median ms per env step, fast vs stock Panda meshes."),
     "bench train": Command("clsdp.bench.commands:train_command",
                            "Stage-2 training samples/s and one agent's ms per chunk (DDPM-K, DDIM)."),
@@ -51,6 +55,8 @@ COMMANDS: dict[str, Command] = {
                              "Per-agent ms per action chunk, CLS-DP vs centralized DP, N = 2..8."),
     "bench demos": Command("clsdp.bench.commands:demos_command",
                            "Expert demos per minute (rendered and recorded) with 1 and 2 workers."),
+    "benchmark": Command("clsdp.benchmark.commands:benchmark_command",
+                         "The resumable six-task benchmark (demos, data, training, evaluation, report); --plan shows it."),
     "info": Command("clsdp.commands:info_command", "Parameter counts per module of every method for each preset."),
 }
 """Command words -> the function that runs it. A two-word name is a sub-command of a group."""

@@ -5,6 +5,9 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
+PROGRAM = "clsdp"
+"""The command-line program, as recorded command lines spell it."""
+
 
 def git_commit() -> str:
     """The checkout's HEAD sha, or "unknown" outside a git checkout."""

@@ -56,13 +56,20 @@ def _set_control_mode(data: dict) -> None:
     data["episodes"][1]["control_mode"]["panda-1"] = "pd_ee_delta_pose"
 
 
-def _record_actions_as_stock_record_episode_does(h5: Path) -> None:
-    """ManiSkill 3.0.1's RecordEpisode keeps only action[:, 0] of each agent's Dict action."""
+def _store_actions_per_agent(h5: Path) -> None:
+    """The layout before ManiSkill replay support: ``actions/panda-<i>`` (T, 8) datasets in a group."""
     with h5py.File(h5, "r+") as f:
-        for k in ("panda-0", "panda-1"):
-            first_dim = f[f"traj_0/actions/{k}"][:, 0]
-            del f[f"traj_0/actions/{k}"]
-            f[f"traj_0/actions/{k}"] = first_dim
+        flat = f["traj_0/actions"][:]
+        del f["traj_0/actions"]
+        for i in range(2):
+            f[f"traj_0/actions/panda-{i}"] = flat[:, 8 * i : 8 * (i + 1)]
+
+
+def _drop_last_action_column(h5: Path) -> None:
+    with h5py.File(h5, "r+") as f:
+        flat = f["traj_1/actions"][:, :-1]
+        del f["traj_1/actions"]
+        f["traj_1/actions"] = flat
 
 
 BAD_DEMOS: dict[str, tuple[Callable[[Path], None], str]] = {
@@ -74,10 +81,11 @@ BAD_DEMOS: dict[str, tuple[Callable[[Path], None], str]] = {
         lambda h5: _edit_json(h5, _set_control_mode),
         "'panda-1': 'pd_ee_delta_pose'}; need 'pd_joint_pos'",
     ),
-    "actions_sliced_twice": (_record_actions_as_stock_record_episode_does, "stock RecordEpisode slices Dict actions"),
+    "actions_per_agent": (_store_actions_per_agent, "/traj_0/actions is a group of per-agent datasets, the old layout"),
+    "actions_width": (_drop_last_action_column, "/traj_1/actions is (7, 15) float32; expected (7, 16) float32"),
     "steps_mismatch": (
         lambda h5: _edit_json(h5, lambda d: d["episodes"][0].update(elapsed_steps=6)),
-        "json elapsed_steps=6, but /traj_0/actions/panda-0 holds 5 actions",
+        "json elapsed_steps=6, but /traj_0/actions is (5, 16)",
     ),
     "no_instruction": (
         lambda h5: _edit_json(h5, lambda d: d["episodes"][1].pop("instruction")),

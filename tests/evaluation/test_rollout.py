@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from clsdp.config.dims import TaskDims
-from clsdp.constants import INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES
+from clsdp.constants import ACTION_DIM, INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES, agent_uid
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.envs.make import make_env
 from clsdp.evaluation.rollout import RolloutSettings, evaluate, run_episode
@@ -45,7 +45,7 @@ class RecordingPolicy(ChunkedPolicy):
         self.seen.append(obs)
         return super().select_action(obs, generator)
 
-    def predict_action_chunk(self, window, generator=None):
+    def chunk(self, window, generator=None, noise=None):
         qpos = window[OBS_STATE][:, -1, :7]
         chunk = torch.cat([qpos, torch.ones(qpos.shape[0], 1)], dim=1)
         return chunk[:, None].repeat(1, self.dims.horizon, 1)
@@ -121,7 +121,8 @@ class ReplayTeam:
 def test_episodes_record_the_first_step_of_every_task_condition(tiny_run: Path) -> None:
     demo = tiny_run.parent / "demos" / "LiftBarrier" / "seed_0000000.h5"
     with h5py.File(demo) as f:
-        actions = {k: f["traj_0"]["actions"][k][:] for k in f["traj_0"]["actions"]}
+        flat = f["traj_0/actions"][:]  # (T, N * 8), agent i in columns [8i, 8i + 8)
+    actions = {agent_uid(i): flat[:, ACTION_DIM * i : ACTION_DIM * (i + 1)] for i in range(2)}
     env = make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA)
     settings = RolloutSettings(task="LiftBarrier", make_team=None, camera_hw=CAMERA, hold_after_success=2)
     result = run_episode(env, ReplayTeam(actions), settings, seed=0)  # the demo's own seed: a replay

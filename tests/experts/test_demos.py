@@ -10,7 +10,7 @@ from mani_skill.trajectory.dataset import load_h5_data
 from mani_skill.trajectory.utils import index_dict
 from mani_skill.utils.io_utils import load_json
 
-from clsdp.constants import ACTION, OBS_IMAGE, PRIV_FUTURE_STATES, agent_uid
+from clsdp.constants import ACTION, ACTION_DIM, OBS_IMAGE, PRIV_FUTURE_STATES
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.dataset import WindowedAgentDataset
 from clsdp.envs.make import make_env
@@ -18,13 +18,6 @@ from clsdp.experts.demos import DemoConfig, demo_path, generate_demos
 from clsdp.seeds import EVAL_SEED_START
 
 TASK = "LiftBarrier"
-
-
-@pytest.fixture(scope="module")
-def demos(tmp_path_factory):
-    out = tmp_path_factory.mktemp("demos")
-    config = DemoConfig(task=TASK, num=2, out=out, workers=2, camera_height=32, camera_width=32)
-    return config, generate_demos(config)
 
 
 def test_demos_keep_the_first_successful_seeds_and_resume(demos):
@@ -43,7 +36,7 @@ def test_demo_file_loads_with_maniskill_and_env_states_replay_to_success(demos):
     with h5py.File(path, "r") as f:
         trajectory = load_h5_data(f["traj_0"])
     steps = episode["elapsed_steps"]
-    assert trajectory["actions"][agent_uid(0)].shape == (steps, 8)
+    assert trajectory["actions"].shape == (steps, 2 * ACTION_DIM)  # ManiSkill's flat multi-agent actions
     assert trajectory["obs"]["sensor_data"]["head_camera_agent0"]["rgb"].shape == (steps + 1, 32, 32, 3)
     env = make_env(meta["env_info"]["env_id"], obs_mode="state")
     env.reset(**episode["reset_kwargs"])
@@ -57,7 +50,7 @@ def test_demo_file_loads_with_maniskill_and_env_states_replay_to_success(demos):
 def test_recorded_gripper_commands_ramp_by_a_tenth(demos):
     config, _ = demos
     with h5py.File(demo_path(config.task_dir, 0), "r") as f:
-        gripper = np.asarray(f["traj_0/actions/panda-0"])[:, 7]
+        gripper = np.asarray(f["traj_0/actions"])[:, ACTION_DIM - 1]  # panda-0's gripper
     steps = np.round(np.diff(gripper.astype(np.float64)), 4)
     assert set(np.unique(steps)) <= {0.0, -0.1} and gripper[0] == 1.0 and gripper.min() == -1.0
 

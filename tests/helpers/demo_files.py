@@ -1,8 +1,9 @@
 """Tiny synthetic demo files in the exact layout of ManiSkill's `RecordEpisode`, for tests.
 
 `write_demo_file` writes `<dir>/<name>.h5` + `<name>.json` as `clsdp.data.demo_files` documents
-them (obs mode `rgb`, Dict actions keyed `panda-<i>`, per-agent control modes, gzip-compressed rgb, env_states, our
-`instruction` / `instruction_id` per json episode). Values encode where they come from, so a test
+them and `clsdp.experts.record` records them (obs mode `rgb`, flat (T, N*8) actions with agent i in
+columns [8i, 8i+8), per-agent control modes, gzip-compressed rgb, env_states, our `instruction` /
+`instruction_id` per json episode). Values encode where they come from, so a test
 can tell which step, agent and episode a sample was read from:
 
     qpos[t, d]    = fake_value(episode, agent, t) + d / 16       (the measured state s_t)
@@ -94,15 +95,14 @@ def _write_traj(group: h5py.Group, episode: int, num_steps: int, num_agents: int
     agent = obs.create_group("agent", track_order=True)
     sensor_data = obs.create_group("sensor_data", track_order=True)
     obs.create_group("extra")
-    actions = group.create_group("actions", track_order=True)
+    actions = []
     for i in range(num_agents):
         base = np.float32(fake_value(episode, i, 0)) + t  # (T+1,)
         a = agent.create_group(agent_uid(i), track_order=True)
         a.create_dataset("qpos", data=(base[:, None] + dims[None]).astype(np.float32))
         a.create_dataset("qvel", data=np.zeros((num_steps + 1, QPOS_DIM), np.float32))
-        actions.create_dataset(
-            agent_uid(i), data=-(base[:num_steps, None] + dims[None, :ACTION_DIM]).astype(np.float32)
-        )
+        actions.append(-(base[:num_steps, None] + dims[None, :ACTION_DIM]).astype(np.float32))
+    group.create_dataset("actions", data=np.concatenate(actions, axis=1))
     for cam, agent_index in [(agent_camera(i), i) for i in range(num_agents)] + [(GLOBAL_CAMERA, num_agents)]:
         pixels = np.array([fake_pixel(episode, agent_index, s) for s in range(num_steps + 1)], np.uint8)
         rgb = np.broadcast_to(pixels[:, None, None, None], (num_steps + 1, *image_hw, 3))
@@ -115,4 +115,4 @@ def _write_traj(group: h5py.Group, episode: int, num_steps: int, num_agents: int
     states.create_group("actors").create_dataset("barrier", data=np.zeros((num_steps + 1, 13), np.float32))
     articulations = states.create_group("articulations")
     for i in range(num_agents):
-        articulations.create_dataset(agent_uid(i), data=np.zeros((num_steps + 1, 31), np.float32))
+        articulations.create_dataset(f"panda-agent-{i}", data=np.zeros((num_steps + 1, 31), np.float32))

@@ -79,8 +79,8 @@ def test_dataset_sample_and_eval_window_give_the_same_model_input(tiny_cfg: Expe
     for t in range(tiny_cfg.dims.history):  # per-step joint view: (1, N, 3, s, s), (1, N, 9), instruction
         policy.select_action({OBS_IMAGE: item[OBS_IMAGE][None, :, t], OBS_STATE: item[OBS_STATE][None, :, t],
                               INSTRUCTION: [item[INSTRUCTION]]})
-    # the queue now holds steps 0 .. L-1; _window() is the stacking predict_action_chunk receives
-    window = policy._window()
+    # the queue now holds steps 0 .. L-1; observation_window() is the stacking predict_action_chunk receives
+    window = policy.observation_window()
     assert window[OBS_IMAGE].shape[1:3] == (tiny_cfg.dims.history, tiny_cfg.dims.num_agents)  # (B, L, N, ...)
     from_eval = joint_window_to_batch(window)
     from_data = {OBS_IMAGE: item[OBS_IMAGE][None], OBS_STATE: item[OBS_STATE][None]}

@@ -38,10 +38,15 @@ def test_beta_warms_up_linearly_over_forty_percent(tiny_cfg: ExperimentConfig) -
 
 def test_module_shapes_and_attention_maps(tiny_cfg: ExperimentConfig) -> None:
     model, batch = _model_and_batch(tiny_cfg)
-    mu, logsig, maps = model.prior(batch[OBS_IMAGE][:, -1], list(batch["instruction"]), return_attention=True)
+    mu, logsig, attention = model.prior(batch[OBS_IMAGE][:, -1], list(batch["instruction"]), return_attention=True)
     assert mu.shape == logsig.shape == (4, 8)
-    assert len(maps) == 1 and maps[0].shape == (4, 16, 4)  # (B, text tokens, 2x2 cells of a 32 px image)
-    assert torch.allclose(maps[0].sum(-1), torch.ones(4, 16), atol=1e-5)
+    (weights,) = attention.maps  # the fused query over 16 text slots + 2x2 cells of a 32 px image
+    assert weights.shape == (4, 16 + 4) and attention.num_text == 16
+    assert torch.allclose(weights.sum(-1), torch.ones(4), atol=1e-5)
+    assert torch.all(weights[:, :16][~attention.text_valid] == 0)  # padded text slots get no weight
+    text, image = attention.masses()
+    assert text.shape == image.shape == (1, 4) and torch.allclose(text + image, torch.ones(1, 4), atol=1e-5)
+    assert torch.all(text > 0) and torch.all(image > 0)  # the query attends over both modalities
     future = batch[PRIV_FUTURE_STATES]
     mu_e, ls_e = model.kinematics_encoder(future, torch.zeros(4, 8, dtype=torch.bool))
     assert mu_e.shape == ls_e.shape == (4, 8)

@@ -22,7 +22,7 @@ class _CountingPolicy(ChunkedPolicy):
     def model(self) -> torch.nn.Module:
         return torch.nn.Identity()
 
-    def predict_action_chunk(self, window: dict, generator: torch.Generator | None = None) -> torch.Tensor:
+    def chunk(self, window: dict, generator: torch.Generator | None = None, noise: torch.Tensor | None = None) -> torch.Tensor:
         self.windows.append(window)
         base = 100.0 * self.calls + torch.arange(self.dims.horizon, dtype=torch.float32)
         self.calls += 1

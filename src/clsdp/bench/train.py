@@ -68,7 +68,8 @@ def run_bench(
 
     def chunk_ms(sampler: str, steps: int) -> float:
         run = partial(agent.generate_actions, window, sampler=sampler, num_inference_steps=steps)
-        return 1000.0 * _median_seconds(run, repeats, 1)
+        with torch.no_grad():
+            return 1000.0 * _median_seconds(run, repeats, 1)
 
     return {
         "preset": preset,

@@ -125,7 +125,7 @@ class ContextualizerConfig:
     """Width of all contextualizer Transformers (paper feature size: 768)."""
     n_heads: int = 8
     fusion_layers: int = 2
-    """Text-to-image cross-attention + text self-attention layers in the prior."""
+    """Joint self-attention layers over [query; text tokens; image tokens] in the prior."""
     encoder_layers: int = 4
     """Layers of the multi-agent kinematics encoder."""
     decoder_layers: int = 4

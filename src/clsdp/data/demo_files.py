@@ -1,25 +1,27 @@
 """The one module that knows the on-disk layout of demo files (ManiSkill `RecordEpisode` h5 + json).
 
-Reads `<name>.h5` and its `<name>.json` sidecar in the layout of ManiSkill 3.0.1's
-`mani_skill.utils.wrappers.RecordEpisode` for our multi-agent envs (obs mode `rgb`, Dict action
-space keyed `panda-<i>`, one env per recorder, so the env axis is sliced away):
+Reads `<name>.h5` and its `<name>.json` sidecar in the layout ManiSkill 3.0.1's
+`mani_skill.utils.wrappers.RecordEpisode` writes for our multi-agent envs behind ManiSkill's
+`FlattenActionSpaceWrapper` (obs mode `rgb`, one env per recorder, so the env axis is sliced away),
+which is what ManiSkill's `replay_trajectory` replays:
 
     traj_<k>/obs/agent/panda-<i>/qpos                  (T+1, 9) float32   measured joints s_0 .. s_T
     traj_<k>/obs/sensor_data/head_camera_agent<i>/rgb  (T+1, H, W, 3) uint8
-    traj_<k>/actions/panda-<i>                         (T, 8) float32     commands a_0 .. a_{T-1}
+    traj_<k>/actions                                   (T, N*8) float32   commands a_0 .. a_{T-1},
+                                                                          agent i in columns [8i, 8i+8)
+    traj_<k>/env_states/{actors, articulations}/...    (T+1, D) float32   (actors read for object poses)
     traj_<k>/{terminated, truncated, success}          (T,) bool          (not read)
     <name>.json: env_info {env_id, env_kwargs, max_episode_steps},
                  episodes[] {episode_id, episode_seed, control_mode, elapsed_steps, reset_kwargs,
                              success, instruction (str), instruction_id (int)}
 
-`control_mode` is the dict {panda-<i>: mode} that multi-agent envs record (a plain string is also
-accepted); every mode must be `pd_joint_pos`. `instruction` and `instruction_id` are our additions
-to each json episode, which the demo recorder must write; the rest is ManiSkill's.
+The number of agents N is the number of ``obs/agent/panda-<i>`` groups. `control_mode` is the dict
+{panda-<i>: mode} that multi-agent envs record (a plain string is also accepted); every mode must
+be `pd_joint_pos`. `instruction` and `instruction_id` are our additions to each json episode, which
+the demo recorder must write; the rest is ManiSkill's.
 
-Stock `RecordEpisode` of ManiSkill 3.0.1 cannot record Dict actions: its `reset` fails on a Dict
-action sample, and `flush_trajectory` indexes the env axis twice, leaving `actions/panda-<i>` as
-(T,) (the first joint only). The recorder must write `actions/panda-<i>` as (T, 8); this loader
-checks it.
+Files of the layout before (``actions`` a group of per-agent ``panda-<i>`` datasets, which
+ManiSkill's replay tool cannot read) are refused with a message saying to regenerate them.
 
 Every problem with a file (not HDF5, truncated, corrupt chunks, a missing sidecar, json and h5 that
 disagree, another control mode, missing keys, wrong shapes) raises `DemoFileError` naming the file
@@ -167,14 +169,13 @@ def _episode_from_json(h5_path: Path, entry: dict) -> DemoEpisode:
 
 
 def _agent_count(h5_path: Path, group: h5py.Group) -> int:
-    """N from ``actions/panda-<i>``; the indices must be 0 .. N-1."""
-    if not isinstance(group.get("actions"), h5py.Group):
-        raise DemoFileError(h5_path, f"{group.name}/actions is not a Dict-action group keyed panda-<i>")
-    indices = sorted(int(m.group(1)) for k in group["actions"] if (m := _AGENT_KEY.match(k)))
+    """N from ``obs/agent/panda-<i>``; the indices must be 0 .. N-1."""
+    agents = group.get("obs/agent")
+    if not isinstance(agents, h5py.Group):
+        raise DemoFileError(h5_path, f"{group.name}/obs/agent is missing")
+    indices = sorted(int(m.group(1)) for k in agents if (m := _AGENT_KEY.match(k)))
     if not indices or indices != list(range(len(indices))):
-        raise DemoFileError(
-            h5_path, f"{group.name}/actions has agents {list(group['actions'])}; need panda-0 .. panda-(N-1)"
-        )
+        raise DemoFileError(h5_path, f"{agents.name} has agents {list(agents)}; need panda-0 .. panda-(N-1)")
     return len(indices)
 
 
@@ -190,20 +191,18 @@ def _check_episode_group(h5_path: Path, group: h5py.Group, steps: int, num_agent
     """Validate shapes of one trajectory group; returns the agent cameras' (H, W)."""
     if steps < 1:
         raise DemoFileError(h5_path, f"{group.name} has no actions (elapsed_steps={steps})")
-    first_actions = group.get(f"actions/{agent_uid(0)}")
-    if not isinstance(first_actions, h5py.Dataset):
-        raise DemoFileError(h5_path, f"{group.name}/actions/{agent_uid(0)} is missing")
-    if first_actions.ndim == 1:
+    actions = group.get("actions")
+    if isinstance(actions, h5py.Group):
         raise DemoFileError(
             h5_path,
-            f"{first_actions.name} is {first_actions.shape}, one number per step: ManiSkill 3.0.1's stock "
-            "RecordEpisode slices Dict actions twice; record with a recorder that writes (T, 8)",
+            f"{actions.name} is a group of per-agent datasets, the old layout that ManiSkill's replay tool "
+            "cannot read; regenerate the file with `clsdp demos`",
         )
-    if first_actions.shape[0] != steps:
+    if not isinstance(actions, h5py.Dataset):
+        raise DemoFileError(h5_path, f"{group.name}/actions is missing")
+    if actions.ndim != 2 or actions.shape[0] != steps:
         raise DemoFileError(
-            h5_path,
-            f"json and h5 disagree: json elapsed_steps={steps}, "
-            f"but {first_actions.name} holds {first_actions.shape[0]} actions",
+            h5_path, f"json and h5 disagree: json elapsed_steps={steps}, but {actions.name} is {actions.shape}"
         )
     rgb0 = group.get(f"obs/sensor_data/{agent_camera(0)}/rgb")
     if not isinstance(rgb0, h5py.Dataset) or rgb0.ndim != 4:
@@ -211,9 +210,9 @@ def _check_episode_group(h5_path: Path, group: h5py.Group, steps: int, num_agent
             h5_path, f"{group.name}/obs/sensor_data/{agent_camera(0)}/rgb is missing; record obs_mode 'rgb'"
         )
     hw = (int(rgb0.shape[1]), int(rgb0.shape[2]))
+    _check_dataset(h5_path, group, "actions", (steps, num_agents * ACTION_DIM), np.float32)
     for i in range(num_agents):
         _check_dataset(h5_path, group, f"obs/agent/{agent_uid(i)}/qpos", (steps + 1, QPOS_DIM), np.float32)
-        _check_dataset(h5_path, group, f"actions/{agent_uid(i)}", (steps, ACTION_DIM), np.float32)
         _check_dataset(h5_path, group, f"obs/sensor_data/{agent_camera(i)}/rgb", (steps + 1, *hw, 3), np.uint8)
     return hw
 
@@ -269,9 +268,9 @@ class EpisodeReader:
     def __init__(self, h5: h5py.File) -> None:
         self._h5 = h5
 
-    def _read(self, key: str, rows: slice) -> np.ndarray:
+    def _read(self, key: str, rows: slice, columns: slice = slice(None)) -> np.ndarray:
         try:
-            return self._h5[key][rows]
+            return self._h5[key][rows, columns]
         except _H5_READ_ERRORS as err:
             raise DemoFileError(
                 self._h5.filename, f"cannot read {key} rows {rows.start}:{rows.stop}, the file is corrupt ({err!r})"
@@ -284,7 +283,8 @@ class EpisodeReader:
 
     def actions(self, episode: DemoEpisode, agent_index: int) -> np.ndarray:
         """Commanded actions a_0 .. a_{T-1}: (T, ACTION_DIM) float32."""
-        return self._read(f"{episode.traj_key}/actions/{agent_uid(agent_index)}", slice(0, episode.num_steps))
+        columns = slice(agent_index * ACTION_DIM, (agent_index + 1) * ACTION_DIM)
+        return self._read(f"{episode.traj_key}/actions", slice(0, episode.num_steps), columns)
 
     def object_names(self, episode: DemoEpisode) -> tuple[str, ...]:
         """Names of the recorded task objects (env_states/actors except the table), sorted; () if none."""

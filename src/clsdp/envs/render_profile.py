@@ -26,6 +26,8 @@ import trimesh
 from mani_skill import PACKAGE_ASSET_DIR
 from mani_skill.agents.robots.panda.panda import Panda
 
+from clsdp.provenance import PROGRAM
+
 RenderProfile = Literal["fast", "stock"]
 RENDER_PROFILES: tuple[str, ...] = ("fast", "stock")
 
@@ -39,7 +41,7 @@ _CACHE_FORMAT_VERSION = "3"
 def cache_dir() -> Path:
     """Root of clsdp's on-disk cache (``$XDG_CACHE_HOME/clsdp`` or ``~/.cache/clsdp``)."""
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "clsdp"
+    return Path(base) / PROGRAM
 
 
 def count_visual_triangles(urdf_path: Path) -> int:

@@ -15,6 +15,7 @@ import tyro
 from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
 from clsdp.evaluation.report import ReportArgs, ReportError, make_report
 from clsdp.evaluation.results import ResultsFileError
+from clsdp.provenance import PROGRAM
 from clsdp.workers import WorkerStartError
 
 
@@ -37,10 +38,11 @@ def eval_command(argv: list[str]) -> None:
 def report_command(argv: list[str]) -> None:
     """Table II / III (markdown, JSON, plot) from evaluation results files."""
     args = tyro.cli(ReportArgs, args=argv, prog="clsdp report")
-    command = shlex.join(["clsdp", "report", "--results", *map(str, args.results),
-                          "--out", str(args.out), "--key", args.key])
+    attention = ["--attention", *map(str, args.attention)] if args.attention else []
+    command = shlex.join([PROGRAM, "report", "--results", *map(str, args.results),
+                          "--out", str(args.out), "--key", args.key, *attention])
     try:
-        make_report(args.results, args.out, args.key, command)
+        make_report(args.results, args.out, args.key, command, args.attention)
     except (ResultsFileError, ReportError) as error:
         print(f"clsdp report: error: {error}", file=sys.stderr)
         raise SystemExit(2) from None

@@ -15,6 +15,7 @@ function of the input files, so re-running reproduces a committed table byte for
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 from collections.abc import Iterable, Sequence
@@ -115,6 +116,42 @@ class Report:
     """Table II under RoboFactory's original checks; empty when a file does not record them."""
     progress: tuple[tuple[str, str, tuple[ConditionProgress, ...]], ...] = ()
     """(task, method label, conditions) for the files that record first steps."""
+    attention: tuple[AttentionRow, ...] = ()
+    """The contextualizer prior's text-vs-image attention (`clsdp analyze attention` files), when given."""
+
+
+@dataclass(frozen=True)
+class AttentionRow:
+    """One `clsdp analyze attention` result: mean masses over agents, frames and phrasings."""
+
+    file: str
+    task: str
+    method_label: str
+    text_mass: float
+    image_mass: float
+    delta: float
+    seeds: int
+    instructions: int
+
+
+ATTENTION_SCHEMA = "clsdp.attention/1"
+
+
+def load_attention(paths: Sequence[Path]) -> tuple[AttentionRow, ...]:
+    """Read `clsdp analyze attention` JSON files (sorted by path); ReportError names a bad one."""
+    rows = []
+    for path in sorted(Path(p) for p in paths):
+        try:
+            data = json.loads(path.read_text())
+            if data.get("schema") != ATTENTION_SCHEMA:
+                raise ValueError(f"schema {data.get('schema')!r} is not {ATTENTION_SCHEMA!r}")
+            agents = data["agents"]
+            rows.append(AttentionRow(str(path), data["task"], data["method_label"],
+                                     fmean(a["text_mass"] for a in agents), fmean(a["image_mass"] for a in agents),
+                                     float(data["delta"]), int(data["seeds"]), int(data["instructions"])))
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise ReportError(f"{path}: not an attention result ({error})") from None
+    return tuple(rows)
 
 
 def method_order(methods: Iterable[str]) -> list[str]:
@@ -297,8 +334,24 @@ def render_markdown(report: Report, command: str) -> str:
     parts.append(_table_iii(report))
     if report.progress:
         parts.append(_progress(report))
+    if report.attention:
+        parts.append(_attention(report.attention))
     parts.append(_sources(report))
     return "\n\n".join("\n".join(p) for p in parts) + "\n"
+
+
+def _attention(rows: Sequence[AttentionRow]) -> list[str]:
+    lines = ["## Text vs image attention of the contextualizer prior",
+             "",
+             "Mass of the prior's fused query on the instruction's tokens and on the image's tokens (they sum to 1), "
+             "averaged over agents, fusion layers, evaluation-seed frames and held-out phrasings; Δ = text - image "
+             "(`clsdp analyze attention`).",
+             "",
+             "| task | method | text | image | Δ | frames x phrasings | file |",
+             "|---|---|---|---|---|---|---|"]
+    lines += [f"| {r.task} | {r.method_label} | {r.text_mass:.3f} | {r.image_mass:.3f} | {r.delta:+.3f} | "
+              f"{r.seeds} x {r.instructions} | `{r.file}` |" for r in rows]
+    return lines
 
 
 def _r(x: float) -> float:
@@ -331,6 +384,10 @@ def report_dict(report: Report, command: str) -> dict:
     }
     if report.table_ii_original:
         data["table_ii_original"] = _rows_dict(report.table_ii_original)
+    if report.attention:
+        data["attention"] = [{"file": r.file, "task": r.task, "method_label": r.method_label,
+                              "text_mass": _r(r.text_mass), "image_mass": _r(r.image_mass), "delta": _r(r.delta),
+                              "seeds": r.seeds, "instructions": r.instructions} for r in report.attention]
     if report.progress:
         data["progress"] = [{"task": t, "method_label": label,
                              "conditions": [{"name": c.name, "reached": c.reached, "episodes": c.episodes,
@@ -364,9 +421,11 @@ def render_plot(report: Report) -> bytes:
 
 
 def make_report(paths: Sequence[Path], out: Path, key: SuccessKey = "success_once",
-                command: str = "clsdp report") -> Report:
-    """Load, build and write `<out>.md`, `<out>.json`, `<out>.png`; writes nothing on bad input."""
-    report = build_report(load_results_files(paths), key)
+                command: str = "clsdp report", attention: Sequence[Path] = ()) -> Report:
+    """Load, build and write `<out>.md`, `<out>.json`, `<out>.png`; writes nothing on bad input.
+
+    `attention`: `clsdp analyze attention` files to add as a section (none: the section is left out)."""
+    report = dataclasses.replace(build_report(load_results_files(paths), key), attention=load_attention(attention))
     texts = {".md": render_markdown(report, command),
              ".json": json.dumps(report_dict(report, command), indent=2) + "\n"}
     png = render_plot(report)
@@ -386,3 +445,5 @@ class ReportArgs:
     """Writes <out>.md, <out>.json and <out>.png."""
     key: SuccessKey = "success_once"
     """Episode flag that counts as success."""
+    attention: tuple[Path, ...] = ()
+    """`clsdp analyze attention` JSON files to include (text-vs-image attention of the prior)."""

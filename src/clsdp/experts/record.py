@@ -1,11 +1,13 @@
-"""Record one expert episode per file with ManiSkill's own `RecordEpisode`.
+"""Record one expert episode per file with ManiSkill's own `RecordEpisode`, in ManiSkill's format.
 
 ManiSkill 3.0.1's recorder cannot sample or slice Dict actions, so the env is wrapped in
-ManiSkill's `FlattenActionSpaceWrapper` (actions become one (N*8,) vector in agent order) and,
-once the episode is flushed, the flat `actions` dataset is split into RoboFactory's per-agent
-`actions/panda-<i>` (T, 8) datasets. The JSON sidecar's episode entry gains the shared
-instruction (`instruction`, `instruction_id`). Files are written under temporary names and
-renamed at the end, JSON first, so an existing ``.h5`` always has a complete sidecar.
+ManiSkill's `FlattenActionSpaceWrapper`: each step's action is one (N*8,) vector, agent i in
+columns [8i, 8i+8), and `traj_<k>/actions` is a plain (T, N*8) dataset. That is the layout
+ManiSkill's `replay_trajectory` expects of multi-agent envs (it flattens the action space the same
+way before replaying), so the files replay with it (see `clsdp.experts.replay`). The JSON
+sidecar's episode entry gains the shared instruction (`instruction`, `instruction_id`). Files are
+written under temporary names and renamed at the end, JSON first, so an existing ``.h5`` always
+has a complete sidecar.
 """
 
 from __future__ import annotations
@@ -15,17 +17,16 @@ import os
 from pathlib import Path
 
 import gymnasium as gym
-import h5py
-import numpy as np
 from mani_skill.utils.wrappers import FlattenActionSpaceWrapper, RecordEpisode
 
-from clsdp.constants import ACTION_DIM, agent_uid
+from clsdp.constants import agent_uid
 
 
 class EpisodeRecorder(RecordEpisode):
     """`RecordEpisode` writing exactly one episode to ``<output_dir>/<name>.h5`` + ``.json``."""
 
     def __init__(self, env: gym.Env, output_dir: Path, name: str, source_desc: str):
+        _check_flat_action_order(env)
         self.final_h5 = Path(output_dir) / f"{name}.h5"
         super().__init__(
             FlattenActionSpaceWrapper(env),
@@ -50,9 +51,6 @@ class EpisodeRecorder(RecordEpisode):
             tmp_h5.unlink(missing_ok=True)
             tmp_json.unlink(missing_ok=True)
             return None
-        with h5py.File(tmp_h5, "r+") as f:
-            for group in f.values():
-                _split_actions(group, base.num_agents)
         meta = json.loads(tmp_json.read_text())
         meta["episodes"][-1].update(instruction=base.instructions[0], instruction_id=int(base.instruction_ids[0]))
         tmp_json.write_text(json.dumps(meta, indent=2))
@@ -64,11 +62,9 @@ class EpisodeRecorder(RecordEpisode):
         """The recorder never closes the env it wraps (one env serves many episodes)."""
 
 
-def _split_actions(group: h5py.Group, num_agents: int) -> None:
-    flat = np.asarray(group["actions"], dtype=np.float32)  # (T, N * ACTION_DIM)
-    if flat.shape[1] != num_agents * ACTION_DIM:
-        raise ValueError(f"{group.name}/actions has {flat.shape[1]} columns, expected {num_agents * ACTION_DIM}")
-    del group["actions"]
-    actions = group.create_group("actions", track_order=True)
-    for i in range(num_agents):
-        actions.create_dataset(agent_uid(i), data=flat[:, i * ACTION_DIM : (i + 1) * ACTION_DIM])
+def _check_flat_action_order(env: gym.Env) -> None:
+    """The flattened action must hold the agents in index order (a Dict space sorts its keys)."""
+    base = env.unwrapped
+    keys = list(base.single_action_space.keys())
+    if keys != [agent_uid(i) for i in range(base.num_agents)]:
+        raise ValueError(f"{type(base).__name__}: action keys {keys} do not flatten in agent order panda-0 .. panda-(N-1)")

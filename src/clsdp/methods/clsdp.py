@@ -76,7 +76,7 @@ class CLSDP(PerAgentExpertMethod):
         counts = {
             "contextualizer.prior.image_encoder": count_parameters(p.image_encoder),
             "contextualizer.prior.text_encoder": count_parameters(p.text_encoder),
-            "contextualizer.prior.fusion+head": count_parameters(p.image_proj, p.text_proj, p.layers, p.head),
+            "contextualizer.prior.fusion+head": count_parameters(p.image_proj, p.text_proj, p.fusion, p.head),
             "contextualizer.kinematics_encoder": count_parameters(ctx.kinematics_encoder),
             "contextualizer.decoder": count_parameters(ctx.decoder),
             "contextualizer (total)": count_parameters(ctx),

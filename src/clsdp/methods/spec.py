@@ -127,10 +127,15 @@ class MethodSpec(ABC):
             return cfg.prior_encoder_name
         return f"{NO_PRIOR}; image {cfg.action_expert.image_encoder.name}(trained)"
 
-    def train_config(self, cfg: ExperimentConfig, stage: str) -> TrainConfig:
-        """The optimizer settings of `stage`: `stage2` for the deployed policy, `stage1` before it."""
+    def train_field(self, stage: str) -> str:
+        """The `ExperimentConfig` field of `stage`'s optimizer settings: `stage2` for the deployed
+        policy, `stage1` for a stage before it."""
         self.check_stage(stage)
-        return cfg.stage2 if stage == self.policy_stage else cfg.stage1
+        return "stage2" if stage == self.policy_stage else "stage1"
+
+    def train_config(self, cfg: ExperimentConfig, stage: str) -> TrainConfig:
+        """The optimizer settings of `stage` (see `train_field`)."""
+        return getattr(cfg, self.train_field(stage))
 
     def check_stage(self, stage: str) -> None:
         """Raise ValueError when this method does not train `stage`."""

@@ -42,6 +42,10 @@ class Team(ABC):
     def parameter_count(self) -> int:
         """Parameters the whole team runs at deployment."""
 
+    @abstractmethod
+    def policy_of(self, agent_index: int) -> ChunkedPolicy:
+        """The policy that reads agent `agent_index`'s camera (its own, or the one joint policy)."""
+
 
 class DecentralizedTeam(Team):
     """N independent policies; policy i sees only agent i's local observation."""
@@ -79,6 +83,9 @@ class DecentralizedTeam(Team):
 
     def parameter_count(self) -> int:
         return total_parameters(*(policy.model for policy in self.policies))
+
+    def policy_of(self, agent_index: int) -> ChunkedPolicy:
+        return self.policies[agent_index]
 
 
 class PrivilegedStateTeam(DecentralizedTeam):
@@ -121,3 +128,6 @@ class CentralizedTeam(Team):
 
     def parameter_count(self) -> int:
         return total_parameters(self.policy.model)
+
+    def policy_of(self, agent_index: int) -> ChunkedPolicy:
+        return self.policy

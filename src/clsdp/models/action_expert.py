@@ -124,7 +124,6 @@ class ActionExpert(nn.Module):
         return diffusion_loss(self.unet, self.noise_scheduler, self.config.diffusion, actions, cond,
                               self.latent_context(z), batch[ACTION_IS_PAD])
 
-    @torch.no_grad()
     def generate_actions(
         self,
         batch: dict,
@@ -164,28 +163,29 @@ class CLSDPAgent(nn.Module):
         return self
 
     def sample_latent(self, batch: dict, generator: torch.Generator | None = None) -> torch.Tensor | None:
-        """z ~ p(z | own current image, instruction), stop-gradient: (B, Z), or None.
+        """z ~ p(z | own current image, instruction): (B, Z), or None.
 
-        A batch that carries the prior's (PRIOR_MEAN, PRIOR_LOG_STD) for its frames (training's
-        cache: the prior is frozen and deterministic) is sampled from them without running it.
+        The prior is frozen (no gradient reaches its weights, the stop-gradient of stage 2), but z
+        stays differentiable in the input image, which input attribution needs. A batch that
+        carries the prior's (PRIOR_MEAN, PRIOR_LOG_STD) for its frames (training's cache: the prior
+        is frozen and deterministic) is sampled from them without running it.
         """
         if self.prior is None:
             return None
-        with torch.no_grad():
-            if PRIOR_MEAN in batch:
-                mu, log_std = batch[PRIOR_MEAN], batch[PRIOR_LOG_STD]
-            else:
-                mu, log_std = self.prior(batch[OBS_IMAGE][:, -1], batch[INSTRUCTION])
-            return mu if self.latent_from == "mean" else sample_gaussian(mu, log_std, generator)
+        if PRIOR_MEAN in batch:
+            mu, log_std = batch[PRIOR_MEAN], batch[PRIOR_LOG_STD]
+        else:
+            mu, log_std = self.prior(batch[OBS_IMAGE][:, -1], batch[INSTRUCTION])
+        return mu if self.latent_from == "mean" else sample_gaussian(mu, log_std, generator)
 
     def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
         loss = self.expert.compute_loss(batch, self.sample_latent(batch))
         return loss, {"diffusion": loss.item(), "loss": loss.item()}
 
-    @torch.no_grad()
     def generate_actions(
         self, batch: dict, generator: torch.Generator | None = None, noise: torch.Tensor | None = None, **sampler_kw
     ) -> torch.Tensor:
-        """Local observation window -> unnormalized action chunk (B, H, d_a)."""
+        """Local observation window -> unnormalized action chunk (B, H, d_a); differentiable in the
+        window (callers that only act wrap it in `torch.no_grad`, as the policies do)."""
         z = self.sample_latent(batch, generator)
         return self.expert.generate_actions(batch, z, generator, noise, **sampler_kw)

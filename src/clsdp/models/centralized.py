@@ -103,7 +103,6 @@ class CentralizedDP(nn.Module):
         loss = self.compute_loss(batch)
         return loss, {"diffusion": loss.item(), "loss": loss.item()}
 
-    @torch.no_grad()
     def generate_actions(
         self,
         batch: dict,

@@ -2,9 +2,10 @@
 
 For agent i (paper, Sec. "Collaborative Latent Space"):
 
-* prior p(z | o_t, l): own image tokens and instruction tokens, fused by Transformer layers in
-  which the text tokens cross-attend to the image tokens (weights readable via
-  `return_attention`), pooled to (mu_p, log sigma_p);
+* prior p(z | o_t, l): own image tokens and instruction tokens, fused by joint self-attention
+  over [learned query; text tokens; image tokens] ("fuses the embeddings with Transformer
+  layers"), so that attention spans both modalities; the query's output gives (mu_p, log sigma_p),
+  and its attention over text vs image tokens is readable via `return_attention`;
 * multi-agent kinematics encoder: a Transformer over every agent's future joints s[t+1 : t+H]
   gives a residual (mu_E, log sigma_E); posterior q = N(mu_p + mu_E, sigma_E);
 * decoder: a Transformer from (own s_t, z) *only* to every agent's s[t+1 : t+H];
@@ -20,6 +21,8 @@ Stage 2 keeps only `ContextualizerPrior`, frozen.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import torch
 from diffusers.utils.torch_utils import randn_tensor
@@ -71,25 +74,52 @@ def kl_beta_at(step: int, total_steps: int, cfg: ContextualizerConfig) -> float:
 
 
 class FusionLayer(nn.Module):
-    """Text tokens cross-attend to image tokens, then self-attend (pre-norm), then an MLP."""
+    """Pre-norm Transformer layer: self-attention over the joint token sequence, then an MLP."""
 
     def __init__(self, d: int, heads: int, dropout: float) -> None:
         super().__init__()
-        self.norm_q, self.norm_kv, self.norm_self, self.norm_ff = (nn.LayerNorm(d) for _ in range(4))
-        self.cross = nn.MultiheadAttention(d, heads, dropout=dropout, batch_first=True)
-        self.self_attn = nn.MultiheadAttention(d, heads, dropout=dropout, batch_first=True)
+        self.norm_attn, self.norm_ff = nn.LayerNorm(d), nn.LayerNorm(d)
+        self.attn = nn.MultiheadAttention(d, heads, dropout=dropout, batch_first=True)
         self.ff = nn.Sequential(nn.Linear(d, 4 * d), nn.GELU(), nn.Dropout(dropout), nn.Linear(4 * d, d))
 
-    def forward(
-        self, text: torch.Tensor, image: torch.Tensor, text_pad: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """text (B, T, d), image (B, P, d), text_pad (B, T) True = padding -> text (B, T, d), attn (B, T, P)."""
-        q, kv = self.norm_q(text), self.norm_kv(image)
-        attended, attn = self.cross(q, kv, kv, need_weights=True, average_attn_weights=True)
-        text = text + attended
-        h = self.norm_self(text)
-        text = text + self.self_attn(h, h, h, key_padding_mask=text_pad, need_weights=False)[0]
-        return text + self.ff(self.norm_ff(text)), attn
+    def forward(self, x: torch.Tensor, pad: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """x (B, S, d), pad (B, S) True = padding, mask (S, S) True = not attended -> x (B, S, d), attn (B, S, S)."""
+        h = self.norm_attn(x)
+        attended, attn = self.attn(h, h, h, key_padding_mask=pad, attn_mask=mask, need_weights=True,
+                                   average_attn_weights=True)
+        x = x + attended
+        return x + self.ff(self.norm_ff(x)), attn
+
+
+class JointFusion(nn.Module):
+    """Fuses text and image tokens by joint self-attention over [query; text; image].
+
+    Every token attends over both modalities; a learned query token (which attends to the text and
+    image tokens, not to itself) is the fused summary. Its attention over the tokens is what the
+    text-vs-image analysis reads: per layer, its weights on the text tokens and on the image tokens
+    sum to 1. A learned type embedding tells the two modalities apart.
+    """
+
+    def __init__(self, d: int, heads: int, layers: int, dropout: float) -> None:
+        super().__init__()
+        self.query = nn.Parameter(torch.randn(1, 1, d) * 0.02)
+        self.modality = nn.Parameter(torch.randn(2, d) * 0.02)  # text, image
+        self.layers = nn.ModuleList(FusionLayer(d, heads, dropout) for _ in range(layers))
+
+    def forward(self, text: torch.Tensor, text_valid: torch.Tensor, image: torch.Tensor
+                ) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """text (B, T, d), text_valid (B, T), image (B, P, d) -> summary (B, d), query attention per layer
+        (B, T + P): weights on [text tokens; image tokens], padded text tokens 0."""
+        b, t, p = text.shape[0], text.shape[1], image.shape[1]
+        x = torch.cat([self.query.expand(b, -1, -1), text + self.modality[0], image + self.modality[1]], dim=1)
+        pad = torch.cat([text_valid.new_zeros(b, 1), ~text_valid, text_valid.new_zeros(b, p)], dim=1)  # (B, S)
+        mask = torch.zeros(1 + t + p, 1 + t + p, dtype=torch.bool, device=x.device)
+        mask[0, 0] = True  # the query summarizes the tokens: it does not attend to itself
+        maps = []
+        for layer in self.layers:
+            x, attn = layer(x, pad, mask)
+            maps.append(attn[:, 0, 1:])  # (B, T + P)
+        return x[:, 0], maps
 
 
 class ContextualizerPrior(nn.Module):
@@ -101,24 +131,37 @@ class ContextualizerPrior(nn.Module):
         d = cfg.d_model
         self.image_proj = nn.Linear(self.image_encoder.out_dim, d)
         self.text_proj = nn.Linear(self.text_encoder.out_dim, d)
-        self.layers = nn.ModuleList(FusionLayer(d, cfg.n_heads, cfg.dropout) for _ in range(cfg.fusion_layers))
+        self.fusion = JointFusion(d, cfg.n_heads, cfg.fusion_layers, cfg.dropout)
         self.head = nn.Sequential(nn.LayerNorm(d), nn.Linear(d, 2 * cfg.latent_dim))
 
     def forward(
         self, image: torch.Tensor, instructions: list[str], return_attention: bool = False
     ) -> tuple[torch.Tensor, ...]:
-        """-> (mu_p, logsig_p), each (B, Z); plus a list of (B, T_text, P_image) maps if asked."""
+        """-> (mu_p, logsig_p), each (B, Z); plus, if asked, `PriorAttention` (the fused query's weights)."""
         img = self.image_proj(self.image_encoder(image))  # (B, P, d)
         tokens, valid = self.text_encoder(instructions)  # (B, T, D_text), (B, T)
-        text = self.text_proj(tokens)  # (B, T, d)
-        maps = []
-        for layer in self.layers:
-            text, attn = layer(text, img, ~valid)
-            maps.append(attn)
-        w = valid.unsqueeze(-1).to(text.dtype)  # (B, T, 1)
-        pooled = (text * w).sum(1) / w.sum(1).clamp_min(1.0)  # (B, d)
-        mu, logsig = self.head(pooled).chunk(2, dim=-1)  # (B, Z) each
-        return (mu, logsig, maps) if return_attention else (mu, logsig)
+        summary, maps = self.fusion(self.text_proj(tokens), valid, img)  # (B, d)
+        mu, logsig = self.head(summary).chunk(2, dim=-1)  # (B, Z) each
+        if not return_attention:
+            return mu, logsig
+        return mu, logsig, PriorAttention(tuple(maps), valid.shape[1], valid)
+
+
+@dataclass(frozen=True)
+class PriorAttention:
+    """The fused query's attention in every fusion layer over [text tokens; image tokens]."""
+
+    maps: tuple[torch.Tensor, ...]
+    """Per layer (B, T + P); each row sums to 1."""
+    num_text: int
+    """T: text token slots (padded ones get weight 0)."""
+    text_valid: torch.Tensor
+    """(B, T) True where a text token is real."""
+
+    def masses(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(text mass, image mass), each (L, B): the weight on each modality per layer; they sum to 1."""
+        stacked = torch.stack(self.maps)  # (L, B, T + P)
+        return stacked[..., : self.num_text].sum(-1), stacked[..., self.num_text :].sum(-1)
 
 
 class KinematicsEncoder(nn.Module):

@@ -187,8 +187,8 @@ class SiglipImageEncoder(FrozenPretrained):
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         x = F.interpolate(images, size=(self.image_size, self.image_size), mode="bilinear", align_corners=False)
-        with torch.no_grad():
-            return self.model(pixel_values=(x - 0.5) / 0.5).last_hidden_state  # SigLIP mean = std = 0.5
+        # frozen weights (no gradient reaches them), but differentiable in the image for attribution
+        return self.model(pixel_values=(x - 0.5) / 0.5).last_hidden_state  # SigLIP mean = std = 0.5
 
 
 class FrozenTextEncoder(FrozenPretrained):

@@ -2,8 +2,9 @@
 
 `ChunkedPolicy` owns the observation-history and action-chunk queues (lerobot's
 `select_action` pattern on diffusion_policy's timeline); a method only implements
-`predict_action_chunk(window)` and the `model` property (the modules it runs at deployment,
-for parameter counting). `CLSDPPolicy` is the decentralized CLS-DP / "w/o CLS" agent: it reads
+`chunk(window, generator, noise)` (differentiable in the window, for input attribution;
+`predict_action_chunk` runs it without gradients) and the `model` property (the modules it runs
+at deployment, for parameter counting). `CLSDPPolicy` is the decentralized CLS-DP / "w/o CLS" agent: it reads
 only `LOCAL_OBS_KEYS` (own camera, own joints, the shared instruction). `CentralizedDPPolicy`
 is the DP / LargeDP baseline: one policy over every agent's camera and qpos, returning the joint
 action (B, N * d_a).
@@ -39,8 +40,8 @@ class ChunkedPolicy(ABC):
         self._obs.clear()
         self._actions.clear()
 
-    def _window(self) -> dict:
-        """Stack the queued steps: tensors (B, ...) -> (B, L, ...); the instruction of the last step."""
+    def observation_window(self) -> dict:
+        """The queued steps stacked: tensors (B, ...) -> (B, L, ...); the instruction of the last step."""
         window = {k: torch.stack([o[k] for o in self._obs], dim=1) for k in self.observation_keys if k != INSTRUCTION}
         if INSTRUCTION in self.observation_keys:
             window[INSTRUCTION] = self._obs[-1][INSTRUCTION]
@@ -56,13 +57,19 @@ class ChunkedPolicy(ABC):
         while len(self._obs) < self.dims.history:
             self._obs.appendleft(step)
         if not self._actions:
-            chunk = self.predict_action_chunk(self._window(), generator)  # (B, H, d_a)
+            chunk = self.predict_action_chunk(self.observation_window(), generator)  # (B, H, d_a)
             self._actions.extend(chunk[:, self.dims.executed_slice].unbind(dim=1))
         return self._actions.popleft()
 
-    @abstractmethod
+    @torch.no_grad()
     def predict_action_chunk(self, window: dict, generator: torch.Generator | None = None) -> torch.Tensor:
         """Observation window (tensors (B, L, ...), instruction list[str]) -> action chunk (B, H, d_a)."""
+        return self.chunk(window, generator)
+
+    @abstractmethod
+    def chunk(self, window: dict, generator: torch.Generator | None = None,
+              noise: torch.Tensor | None = None) -> torch.Tensor:
+        """`predict_action_chunk` with gradients; `noise` (B, H, d_a) fixes the sampler's start."""
 
     @property
     @abstractmethod
@@ -85,10 +92,10 @@ class CLSDPPolicy(ChunkedPolicy):
         """Prior (None for "w/o CLS") + action-expert; the stage-1 kinematics encoder/decoder are not deployed."""
         return self.agent
 
-    @torch.no_grad()
-    def predict_action_chunk(self, window: dict, generator: torch.Generator | None = None) -> torch.Tensor:
+    def chunk(self, window: dict, generator: torch.Generator | None = None,
+              noise: torch.Tensor | None = None) -> torch.Tensor:
         local = {k: window[k] for k in self.observation_keys}
-        return self.agent.generate_actions(local, generator=generator, **self.sampler_kw)
+        return self.agent.generate_actions(local, generator=generator, noise=noise, **self.sampler_kw)
 
 
 class CentralizedDPPolicy(ChunkedPolicy):
@@ -108,7 +115,8 @@ class CentralizedDPPolicy(ChunkedPolicy):
     def model(self) -> CentralizedDP:
         return self.dp
 
-    @torch.no_grad()
-    def predict_action_chunk(self, window: dict, generator: torch.Generator | None = None) -> torch.Tensor:
+    def chunk(self, window: dict, generator: torch.Generator | None = None,
+              noise: torch.Tensor | None = None) -> torch.Tensor:
         """Window OBS_IMAGE (B, L, N, 3, s, s), OBS_STATE (B, L, N, d_s) -> chunk (B, H, N * d_a)."""
-        return self.dp.generate_actions(joint_window_to_batch(window), generator=generator, **self.sampler_kw)
+        return self.dp.generate_actions(joint_window_to_batch(window), generator=generator, noise=noise,
+                                        **self.sampler_kw)

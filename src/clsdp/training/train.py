@@ -26,6 +26,7 @@ from typing import Annotated
 import tyro
 from accelerate import Accelerator
 
+from clsdp.atomic import atomic_write
 from clsdp.config import PRESETS, ExperimentConfig, PresetName, apply_overrides
 from clsdp.methods import DEFAULT_METHOD, MethodName, MethodSpec, StageName, configure, get_method
 from clsdp.runs.checkpoints import check_compatible, read_checkpoint_config
@@ -94,7 +95,7 @@ def experiment_config(job: TrainJob, spec: MethodSpec, num_agents: int, object_p
         cfg = dataclasses.replace(cfg, contextualizer=dataclasses.replace(cfg.contextualizer, prior_encoders=enc))
     if job.override:
         cfg = apply_overrides(cfg, list(job.override))
-    field = "stage2" if job.stage == spec.policy_stage else "stage1"
+    field = spec.train_field(job.stage)
     changes = {k: getattr(job, k) for k in _TRAIN_OVERRIDES if getattr(job, k) is not None}
     return dataclasses.replace(cfg, **{field: dataclasses.replace(getattr(cfg, field), **changes)})
 
@@ -156,7 +157,7 @@ def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int
     summary = {"agent": "joint" if agent is None else agent, "method": cfg.method, "stage": job.stage,
                **train(stage, data.train, run_dir, cfg, job.resume, acc)}
     if acc.is_main_process:
-        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+        atomic_write(run_dir / "summary.json", json.dumps(summary, indent=2))
     return summary
 
 

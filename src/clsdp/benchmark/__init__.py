@@ -1,0 +1,22 @@
+"""`clsdp benchmark`: the resumable benchmark of every task x method (the paper's Table II / III).
+
+A committed config (`benchmarks/<name>.json`, read by `config.py` into `BenchmarkConfig` with one
+`TaskRecipe` per task) says what to run; `plan.py` turns it into steps (per task: demos -> dataset
+-> each method's training stages -> evaluation; then the report), each complete when its output
+is; `runner.py` runs the steps still to do as `clsdp` subprocesses, per-agent trainings side by
+side, and appends every start and end to the timeline (`timeline.py`); `cost.py` estimates each
+step's hours from a calibrated per-step model, and `summary.py` prints the plan (`--plan`).
+
+    from clsdp.benchmark import BenchmarkPaths, load_config, make_plan, run_benchmark
+    config = load_config("cpu")
+    plan = make_plan(config, BenchmarkPaths.of(config))
+"""
+
+from clsdp.benchmark.config import BenchmarkConfig, BenchmarkConfigError, StageRecipe, TaskRecipe, load_config
+from clsdp.benchmark.plan import BenchmarkPaths, Plan, Status, Step, make_plan
+from clsdp.benchmark.runner import BenchmarkError, run_benchmark
+
+__all__ = [
+    "BenchmarkConfig", "BenchmarkConfigError", "BenchmarkError", "BenchmarkPaths", "Plan", "StageRecipe", "Status",
+    "Step", "TaskRecipe", "load_config", "make_plan", "run_benchmark",
+]

@@ -1,0 +1,72 @@
+"""`clsdp benchmark`: a thin tyro layer over `clsdp.benchmark` (the plan, the runner, `--plan`).
+
+    clsdp benchmark --config cpu --plan                     # every step, its state, estimated / measured hours
+    clsdp benchmark --config cpu                            # run (or resume) everything still to do
+    clsdp benchmark --config cpu --tasks LiftBarrier PlaceFood --methods clsdp wo_cls
+
+A bad option (unknown config, task or method; a config file that does not parse or check) or a
+conflict between an existing output and the recipe prints one ``clsdp benchmark: error: ...``
+line and exits non-zero before anything runs.
+"""
+
+from __future__ import annotations
+
+import shlex
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import tyro
+
+from clsdp.benchmark.config import ALL, BenchmarkConfig, BenchmarkConfigError, load_config
+from clsdp.benchmark.plan import BenchmarkPaths, make_plan
+from clsdp.benchmark.runner import BenchmarkError, run_benchmark
+from clsdp.benchmark.summary import format_plan
+from clsdp.provenance import PROGRAM
+
+PROG = f"{PROGRAM} benchmark"
+
+
+@dataclass
+class BenchmarkArgs:
+    """Run, or with --plan show, a resumable benchmark: per task demos -> dataset -> every method's
+    training -> evaluation, then the report. Finished steps are skipped; a killed run resumes."""
+
+    config: str = "cpu"
+    """A committed benchmark (benchmarks/<name>.json: cpu, smoke) or a path to a benchmark JSON file."""
+    tasks: tuple[str, ...] = (ALL,)
+    """Tasks of the config to plan or run (`all`: every one)."""
+    methods: tuple[str, ...] = (ALL,)
+    """Methods of the config to plan or run (`all`: every one)."""
+    plan: bool = False
+    """Print every step with its state and estimated / measured hours; run nothing."""
+    root: Path = Path(".")
+    """Folder the config's relative output paths are resolved against (run from the repository root)."""
+
+
+def _selected(args: BenchmarkArgs) -> BenchmarkConfig:
+    try:
+        return load_config(args.config).select(args.tasks, args.methods)
+    except (BenchmarkConfigError, ValueError, KeyError) as error:
+        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+        raise SystemExit(f"{PROG}: error: {message}") from None
+
+
+def benchmark_command(argv: list[str]) -> None:
+    """The resumable benchmark (all tasks x methods of a committed config), or its plan with --plan."""
+    args = tyro.cli(BenchmarkArgs, args=argv, prog=PROG)
+    config = _selected(args)
+    paths = BenchmarkPaths.of(config, args.root)
+    try:
+        if args.plan:
+            print(format_plan(make_plan(config, paths)))
+            return
+        start = time.perf_counter()
+        ran = run_benchmark(config, paths, shlex.join([PROGRAM, "benchmark", *argv]))
+    except BenchmarkError as error:
+        raise SystemExit(f"{PROG}: error: {error}") from None
+    except KeyboardInterrupt:
+        raise SystemExit(f"{PROG}: interrupted; finished steps are kept, run it again to resume") from None
+    if ran:
+        print(f"{PROG} {config.name}: {len(ran)} steps in {(time.perf_counter() - start) / 60:.1f} min; "
+              f"results in {paths.results_dir}, report {paths.report}.md, timeline {paths.timeline}")

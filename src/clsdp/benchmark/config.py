@@ -1,0 +1,312 @@
+"""The committed benchmark config: one `TaskRecipe` per task, the same for every method of the task.
+
+A benchmark is a JSON file (`benchmarks/<name>.json` at the repository root, or any path), read
+into `BenchmarkConfig` with every field type-checked, so that the recipe a result was made with is
+a reviewed, committed file rather than a command line:
+
+    {
+      "schema": "clsdp.benchmark/1",
+      "name": "cpu",
+      "preset": "cpu",                 # the model / optimizer preset (clsdp.config.PRESETS)
+      "methods": "all",                # or a list of method names (registry order is kept)
+      "workers": 2,                    # demo and evaluation workers; per-agent trainings side by side
+      "camera_size": 128,              # square head cameras of the demos and the evaluation
+      "tasks": [
+        {"task": "LiftBarrier", "demos": 100, "image_size": 64, "val_ratio": 0.1,
+         "stage1": {"steps": 2000, "eval_every": 250},   # the stage before the deployed policy
+         "stage2": {"steps": 8000},                      # the deployed policy (every method)
+         "eval_episodes": 100, "horizon": null,          # null: the task's max_episode_steps
+         "tuned": true, "note": "..."}
+      ]
+    }
+
+`"methods": "all"` is every registered method that is not a diagnostic (`MethodSpec.diagnostic`),
+so a baseline registered later joins the benchmark. `stage1` / `stage2` name the `TrainConfig` a
+stage trains with (`MethodSpec.train_field`): a one-stage method uses `stage2` only. Fields left
+out of a stage recipe (`eval_every`, `checkpoint_every`) keep the preset's. Relative paths
+(`output_root`, `results_dir`, `report`) are resolved against the `--root` folder (default: the
+current directory, i.e. run from the repository root).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from clsdp.config import PRESETS
+from clsdp.envs.registry import task_spec
+from clsdp.methods import METHODS, MethodSpec, get_method
+
+SCHEMA = "clsdp.benchmark/1"
+CONFIG_DIR = Path(__file__).resolve().parents[3] / "benchmarks"
+"""The committed benchmark configs of a source checkout: <repo>/benchmarks/<name>.json."""
+ALL = "all"
+
+
+class BenchmarkConfigError(ValueError):
+    """A benchmark config that cannot be used (the message names the file and the field)."""
+
+
+@dataclass(frozen=True)
+class StageRecipe:
+    """How long one training stage runs (per agent, or the joint policy)."""
+
+    steps: int
+    """Optimizer steps (the checkpoint at this step completes the stage)."""
+    eval_every: int | None = None
+    """Validation loss + open-loop error every this many steps (0 = off; None = the preset's)."""
+    checkpoint_every: int | None = None
+    """None = the preset's; the last step is always saved."""
+
+
+@dataclass(frozen=True)
+class TaskRecipe:
+    """Everything about one task's cells that is the same for every method."""
+
+    task: str
+    demos: int
+    """Successful expert demos (seeds 0, 1, ...; failed seeds are skipped)."""
+    image_size: int
+    """Policy image side (the dataset's and the model's `dims.image_size`)."""
+    stage1: StageRecipe
+    """The stage before the deployed policy (CLS-DP's contextualizer)."""
+    stage2: StageRecipe
+    """The deployed policy's stage (every method)."""
+    eval_episodes: int
+    """Held-out evaluation seeds 1 000 000, ... per method."""
+    val_ratio: float = 0.1
+    horizon: int | None = None
+    """Evaluation episode limit; None = the task's max_episode_steps."""
+    tuned: bool = False
+    """True only where the recipe was shown to learn the task (the plan and report say which are not)."""
+    note: str = ""
+
+    def stage(self, train_field: str) -> StageRecipe:
+        """The recipe of a `TrainConfig` field (`stage1` or `stage2`, see `MethodSpec.train_field`)."""
+        return getattr(self, train_field)
+
+    def episode_horizon(self) -> int:
+        return self.horizon if self.horizon is not None else task_spec(self.task).max_episode_steps
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """A benchmark: which tasks and methods, each task's recipe, and where everything goes."""
+
+    name: str
+    preset: str
+    tasks: tuple[TaskRecipe, ...]
+    methods: tuple[str, ...] | None = None
+    """None (JSON "all"): every registered method that is not a diagnostic, in registry order."""
+    description: str = ""
+    workers: int = 2
+    """Demo and evaluation worker processes; per-agent trainings run this many at a time (one thread each)."""
+    camera_size: int = 128
+    seed: int = 0
+    """Training seed of every run."""
+    video_episodes: tuple[int, ...] = ()
+    """Evaluation episodes saved as mp4 beside each results file."""
+    output_root: str = ""
+    """Demos, datasets, runs and logs (default outputs/benchmark_<name>)."""
+    results_dir: str = ""
+    """One results file per cell, <task>_<method>.json, and timeline.txt (default docs/results/benchmark_<name>)."""
+    report: str = ""
+    """Report prefix: <report>.md/.json/.png (default docs/results/benchmark_<name>_report)."""
+    schema: str = SCHEMA
+    source: str = field(default="<config>", compare=False)
+    """The file it was read from."""
+
+    def __post_init__(self) -> None:
+        defaults = {"output_root": f"outputs/benchmark_{self.name}", "results_dir": f"docs/results/benchmark_{self.name}",
+                    "report": f"docs/results/benchmark_{self.name}_report"}
+        for key, value in defaults.items():
+            if not getattr(self, key):
+                object.__setattr__(self, key, value)
+
+    def method_specs(self) -> list[MethodSpec]:
+        """The benchmark's methods, in registry order."""
+        names = set(self.methods) if self.methods is not None else None
+        return [s for s in METHODS.values() if (names is None and not s.diagnostic) or (names and s.name in names)]
+
+    def recipe(self, task: str) -> TaskRecipe:
+        name = task_spec(task).name
+        for recipe in self.tasks:
+            if recipe.task == name:
+                return recipe
+        raise BenchmarkConfigError(f"task {name!r} is not in benchmark {self.name!r} ({', '.join(r.task for r in self.tasks)})")
+
+    def select(self, tasks: tuple[str, ...] = (ALL,), methods: tuple[str, ...] = (ALL,)) -> BenchmarkConfig:
+        """This benchmark restricted to some tasks and methods (`all` keeps every one); ValueError/KeyError
+        name the first unknown or foreign one."""
+        if ALL not in tasks:
+            wanted = {self.recipe(t).task for t in tasks}  # KeyError for an unknown task
+            keep = tuple(r for r in self.tasks if r.task in wanted)
+        else:
+            keep = self.tasks
+        if ALL not in methods:
+            own = {s.name for s in self.method_specs()}
+            for name in methods:
+                spec = get_method(name)  # ValueError for an unknown method
+                if spec.name not in own:
+                    raise BenchmarkConfigError(f"method {name!r} is not in benchmark {self.name!r} "
+                                               f"({', '.join(sorted(own))})")
+            chosen: tuple[str, ...] | None = tuple(s.name for s in self.method_specs() if s.name in methods)
+        else:
+            chosen = self.methods
+        return dataclasses.replace(self, tasks=keep, methods=chosen)
+
+
+# --- reading and checking --------------------------------------------------------------------------------------
+
+
+def available_configs() -> list[str]:
+    return sorted(p.stem for p in CONFIG_DIR.glob("*.json")) if CONFIG_DIR.is_dir() else []
+
+
+def config_path(name: str) -> Path:
+    """A committed benchmark name (`cpu` -> benchmarks/cpu.json) or a path to a JSON file."""
+    path = Path(name)
+    if path.suffix == ".json" or path.is_file():
+        if not path.is_file():
+            raise BenchmarkConfigError(f"{path}: no such benchmark config file")
+        return path
+    committed = CONFIG_DIR / f"{name}.json"
+    if not committed.is_file():
+        raise BenchmarkConfigError(f"unknown benchmark config {name!r}; choose one of: {', '.join(available_configs())} "
+                                   f"({CONFIG_DIR}) or give a .json file")
+    return committed
+
+
+def load_config(name: str) -> BenchmarkConfig:
+    """Read and check a benchmark config; BenchmarkConfigError names the file and the field."""
+    path = config_path(name)
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise BenchmarkConfigError(f"{path}: not valid JSON ({error})") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise BenchmarkConfigError(f"{path}: cannot read it ({error})") from None
+    try:
+        config = parse_config(data, source=_shown(path))
+        check_config(config)
+    except (_FieldError, ValueError, KeyError) as error:
+        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+        raise BenchmarkConfigError(f"{path}: {message}") from None
+    return config
+
+
+class _FieldError(ValueError):
+    pass
+
+
+def parse_config(data: Any, source: str = "<config>") -> BenchmarkConfig:
+    """`BenchmarkConfig` from parsed JSON (types checked, unknown fields refused)."""
+    if not isinstance(data, dict):
+        raise _FieldError("the config must be a JSON object")
+    if data.get("schema", SCHEMA) != SCHEMA:
+        raise _FieldError(f"schema: {data.get('schema')!r} is not {SCHEMA!r}")
+    data = dict(data)
+    if data.get("methods", ALL) == ALL:
+        data["methods"] = None
+    elif not isinstance(data["methods"], list):
+        raise _FieldError(f'methods: give "{ALL}" or a list of method names, got {json.dumps(data["methods"])}')
+    config = _build(BenchmarkConfig, data, "")
+    return dataclasses.replace(config, source=source)
+
+
+def _shown(path: Path) -> str:
+    """`path` relative to the current directory when it lies below it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def _build(tp: Any, value: Any, where: str) -> Any:
+    """A value of annotated type `tp` from JSON, or _FieldError naming `where`."""
+    label = where or "the config"
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise _FieldError(f"{label}: expected an object, got {type(value).__name__}")
+        hints = typing.get_type_hints(tp)
+        fields = {f.name: f for f in dataclasses.fields(tp) if f.name != "source"}
+        unknown = sorted(set(value) - set(fields))
+        if unknown:
+            raise _FieldError(f"{label}: unknown field {unknown[0]!r} (fields: {', '.join(fields)})")
+        missing = [n for n, f in fields.items() if n not in value
+                   and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+        if missing:
+            raise _FieldError(f"{label}: missing field {missing[0]!r}")
+        prefix = f"{where}." if where else ""
+        return tp(**{k: _build(hints[k], v, f"{prefix}{k}") for k, v in value.items()})
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _build(inner, value, where)
+    if origin is tuple:
+        if not isinstance(value, list):
+            raise _FieldError(f"{label}: expected a list, got {type(value).__name__}")
+        return tuple(_build(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
+    ok = isinstance(value, tp) and not (tp in (int, float) and isinstance(value, bool)) or \
+        (tp is float and isinstance(value, int) and not isinstance(value, bool))
+    if not ok:
+        raise _FieldError(f"{label}: expected {tp.__name__}, got {json.dumps(value)}")
+    return float(value) if tp is float else value
+
+
+def check_config(config: BenchmarkConfig) -> None:
+    """Raise ValueError / KeyError naming the first field that cannot run."""
+    if config.preset not in PRESETS:
+        raise ValueError(f"preset: {config.preset!r} is not one of {', '.join(PRESETS)}")
+    if not config.tasks:
+        raise ValueError("tasks: give at least one task recipe")
+    for name in ("workers", "camera_size"):
+        if getattr(config, name) < 1:
+            raise ValueError(f"{name}: must be >= 1, got {getattr(config, name)}")
+    if config.methods is not None:
+        if not config.methods:
+            raise ValueError('methods: give "all" or at least one method')
+        for name in config.methods:
+            if get_method(name).diagnostic:
+                raise ValueError(f"methods: {name!r} is a diagnostic (it reads simulator state); reports refuse it")
+    if any(e < 0 for e in config.video_episodes):
+        raise ValueError("video_episodes: episode indices must be >= 0")
+    seen: set[str] = set()
+    for i, recipe in enumerate(config.tasks):
+        where = f"tasks[{i}]"
+        spec = task_spec(recipe.task)
+        if spec.name != recipe.task:
+            raise ValueError(f"{where}.task: write the task name {spec.name!r}, not {recipe.task!r}")
+        if recipe.task in seen:
+            raise ValueError(f"{where}.task: {recipe.task!r} has two recipes")
+        seen.add(recipe.task)
+        for name in ("demos", "eval_episodes"):
+            if getattr(recipe, name) < 1:
+                raise ValueError(f"{where}.{name}: must be >= 1, got {getattr(recipe, name)}")
+        preset_size = PRESETS[config.preset]().dims.image_size
+        if recipe.image_size < preset_size:  # `clsdp train` opens the dataset at the preset's size first
+            raise ValueError(f"{where}.image_size: {recipe.image_size} is below the {config.preset} preset's "
+                             f"{preset_size} px, which `clsdp train` cannot read from a smaller dataset")
+        if not 0 <= recipe.val_ratio < 1:
+            raise ValueError(f"{where}.val_ratio: must be in [0, 1), got {recipe.val_ratio}")
+        if recipe.horizon is not None and recipe.horizon < 1:
+            raise ValueError(f"{where}.horizon: must be >= 1 or null, got {recipe.horizon}")
+        for stage in ("stage1", "stage2"):
+            r = recipe.stage(stage)
+            if r.steps < 1:
+                raise ValueError(f"{where}.{stage}.steps: must be >= 1, got {r.steps}")
+            for name in ("eval_every", "checkpoint_every"):
+                value = getattr(r, name)
+                if value is not None and value < (0 if name == "eval_every" else 1):
+                    raise ValueError(f"{where}.{stage}.{name}: must be >= {0 if name == 'eval_every' else 1}, got {value}")
+            eval_every = r.eval_every if r.eval_every is not None else getattr(PRESETS[config.preset](), stage).eval_every
+            if eval_every and recipe.val_ratio == 0:
+                raise ValueError(f"{where}.{stage}.eval_every: validation every {eval_every} steps needs "
+                                 "val_ratio > 0 (or set eval_every to 0)")

@@ -1,0 +1,340 @@
+"""The benchmark as a plan of steps, each with an output that says whether it is complete.
+
+For each task: demos -> dataset -> for each method: each training stage (all agents of a
+decentralized method side by side, or the one joint run of a centralized method) -> evaluation;
+then the report. A step is complete when its output is:
+
+* demos: the task's `manifest.json` lists the recipe's number of demos and every one's h5 + json is there;
+* dataset: the zarr opens and was built from that many demos, at the recipe's image size and split,
+  from the benchmark's cameras;
+* training: each agent's (or the joint run's) latest checkpoint is at the recipe's final step;
+* evaluation: the results file loads and holds the recipe's number of episodes;
+* report: its markdown and JSON are what `make_report` would write from the results folder now.
+
+A step is only needed for an output someone still needs: a cell (task x method) whose results file
+is complete needs no training (so committed results are never retrained), a stage is needed only for
+the agents whose later stage is still to do, and the demos and the dataset only while a training
+of the task is. An output that exists but was made with another recipe (more demos, other cameras,
+a checkpoint past the final step, another episode count) is a *conflict*: the run refuses to
+touch it and names what to delete.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe
+from clsdp.data.store import DatasetStore
+from clsdp.envs.registry import task_spec
+from clsdp.evaluation.report import ReportError, build_report, render_markdown, report_dict
+from clsdp.evaluation.results import ResultsFileError, load_results, load_results_files
+from clsdp.experts.demos import demo_path
+from clsdp.methods import MethodSpec, get_method
+from clsdp.provenance import PROGRAM
+from clsdp.runs.layout import latest_checkpoint, stage_run_dir
+
+Kind = Literal["demos", "dataset", "train", "eval", "report"]
+DONE, TODO, NOT_NEEDED, CONFLICT = "done", "to do", "not needed", "conflict"
+REPORT_STEP = "report"
+TIMELINE_FILE = "timeline.txt"
+
+
+@dataclass(frozen=True)
+class BenchmarkPaths:
+    """Where a benchmark's files live (config paths resolved against `root`)."""
+
+    output_root: Path
+    """demos/<task>/, data/<task>.zarr, runs/<task>/<method>/, logs/."""
+    results_dir: Path
+    """<task>_<method>.json per cell, videos/, timeline.txt."""
+    report: Path
+    """<report>.md / .json / .png."""
+
+    @classmethod
+    def of(cls, config: BenchmarkConfig, root: Path = Path(".")) -> BenchmarkPaths:
+        return cls(Path(root) / config.output_root, Path(root) / config.results_dir, Path(root) / config.report)
+
+    @property
+    def demos_out(self) -> Path:
+        return self.output_root / "demos"
+
+    def demo_dir(self, task: str) -> Path:
+        return self.demos_out / task
+
+    def dataset(self, task: str) -> Path:
+        return self.output_root / "data" / f"{task}.zarr"
+
+    def run_root(self, task: str, method: str) -> Path:
+        return self.output_root / "runs" / task / method
+
+    def results_file(self, task: str, method: str) -> Path:
+        return self.results_dir / f"{task}_{method}.json"
+
+    @property
+    def timeline(self) -> Path:
+        return self.results_dir / TIMELINE_FILE
+
+    def log(self, step: Step, agent: int | None = None) -> Path:
+        name = "_".join(filter(None, (step.method, step.stage or step.kind)))
+        suffix = "" if agent is None else f"_agent{agent}"
+        return self.output_root / "logs" / (step.task or "all") / f"{name}{suffix}.log"
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of the plan; `agents` are a training's runs (None: the joint run of a centralized method)."""
+
+    kind: Kind
+    task: str = ""
+    method: str = ""
+    stage: str = ""
+    agents: tuple[int | None, ...] = ()
+
+    @property
+    def id(self) -> str:
+        """`LiftBarrier/demos`, `LiftBarrier/<method>/<stage>`, `LiftBarrier/<method>/eval`, `report`."""
+        last = self.stage if self.kind == "train" else self.kind
+        return "/".join(filter(None, (self.task, self.method, last)))
+
+    @property
+    def label(self) -> str:
+        if self.kind != "train":
+            return self.id
+        who = "joint" if self.agents == (None,) else f"agents {self.agents[0]}-{self.agents[-1]}"
+        return f"{self.id} ({who})"
+
+    @property
+    def spec(self) -> MethodSpec:
+        return get_method(self.method)
+
+
+@dataclass(frozen=True)
+class Check:
+    """What a step's output says about it."""
+
+    complete: bool
+    detail: str = ""
+    conflict: str = ""
+    """Non-empty: the output exists but was made otherwise than the recipe asks (and how to fix it)."""
+    left: float = 1.0
+    """Fraction of the work still to do (resumable steps)."""
+    rebuild: bool = False
+    """The output exists but cannot be read: it is made again (the dataset with --overwrite)."""
+
+
+@dataclass(frozen=True)
+class Status:
+    state: str
+    """done, to do, not needed (an output downstream is complete) or conflict."""
+    detail: str = ""
+    agents: tuple[int | None, ...] = ()
+    """train: the runs still to do."""
+    left: float = 0.0
+    """Fraction of the step still to do (a training: of its least advanced run still to do)."""
+    rebuild: bool = False
+
+
+@dataclass
+class Plan:
+    config: BenchmarkConfig
+    paths: BenchmarkPaths
+    steps: list[Step]
+    status: dict[str, Status] = field(default_factory=dict)
+    """Step id -> its status when the plan was made."""
+
+    def todo(self) -> list[Step]:
+        return [s for s in self.steps if self.status[s.id].state == TODO]
+
+    def conflicts(self) -> list[Step]:
+        return [s for s in self.steps if self.status[s.id].state == CONFLICT]
+
+
+def build_steps(config: BenchmarkConfig) -> list[Step]:
+    """Every step of the benchmark, in the order they run."""
+    steps: list[Step] = []
+    for recipe in config.tasks:
+        agents: tuple[int | None, ...] = tuple(range(task_spec(recipe.task).num_agents))
+        steps += [Step("demos", recipe.task), Step("dataset", recipe.task)]
+        for spec in config.method_specs():
+            runs = (None,) if spec.centralized else agents
+            steps += [Step("train", recipe.task, spec.name, stage, runs) for stage in spec.stages]
+            steps.append(Step("eval", recipe.task, spec.name))
+    steps.append(Step("report"))
+    return steps
+
+
+# --- completeness of one output ---------------------------------------------------------------------------------
+
+
+def check_demos(config: BenchmarkConfig, recipe: TaskRecipe, paths: BenchmarkPaths) -> Check:
+    task_dir = paths.demo_dir(recipe.task)
+    have = min(recipe.demos, len([p for p in task_dir.glob("seed_*.h5") if p.with_suffix(".json").exists()]))
+    detail = f"{have}/{recipe.demos} demos"
+    manifest_path = task_dir / "manifest.json"
+    if not manifest_path.is_file():
+        return Check(False, detail, left=1 - have / recipe.demos)
+    try:
+        manifest = json.loads(manifest_path.read_text())
+        kept, camera = list(manifest["demo_seeds"]), list(manifest["camera_hw"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return Check(False, f"{detail}; unreadable manifest", left=1 - have / recipe.demos)
+    size = config.camera_size
+    if camera != [size, size]:
+        return Check(False, detail, conflict=f"{task_dir} was recorded with {camera[0]}x{camera[1]} cameras, the "
+                     f"benchmark asks {size}x{size}: delete it (or its manifest.json) to record again")
+    if len(kept) > recipe.demos:
+        return Check(False, detail, conflict=f"{task_dir} holds {len(kept)} demos, the recipe asks {recipe.demos}: "
+                     "delete it to record again")
+    present = [s for s in kept if demo_path(task_dir, s).exists() and demo_path(task_dir, s).with_suffix(".json").exists()]
+    complete = len(kept) == recipe.demos and len(present) == len(kept)
+    return Check(complete, f"{recipe.demos} demos" if complete else detail, left=0.0 if complete else 1 - have / recipe.demos)
+
+
+def check_dataset(config: BenchmarkConfig, recipe: TaskRecipe, paths: BenchmarkPaths) -> Check:
+    path = paths.dataset(recipe.task)
+    if not path.exists():
+        return Check(False, f"from {recipe.demos} demos at {recipe.image_size} px")
+    try:
+        meta = DatasetStore.open(path).meta
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        return Check(False, f"unreadable ({error}); built again", rebuild=True)
+    want = {"demos": recipe.demos, "image size": recipe.image_size, "val ratio": recipe.val_ratio,
+            "cameras": f"{config.camera_size}x{config.camera_size}"}
+    found = {"demos": len(meta.episodes), "image size": meta.image_size, "val ratio": meta.val_ratio,
+             "cameras": "x".join(map(str, meta.source_image_hw))}
+    wrong = [k for k in want if want[k] != found[k]]
+    if wrong:
+        return Check(False, conflict=f"{path} was built with {wrong[0]} {found[wrong[0]]}, the recipe asks "
+                     f"{want[wrong[0]]}: delete it to build it again")
+    return Check(True, f"{len(meta.episodes)} episodes at {meta.image_size} px", left=0.0)
+
+
+def checkpoint_step(run_dir: Path) -> int:
+    """The step of a run's latest complete checkpoint (0 when it has none)."""
+    ckpt = latest_checkpoint(run_dir)
+    return int(ckpt.name.removeprefix("step_")) if ckpt is not None else 0
+
+
+def final_step(recipe: TaskRecipe, spec: MethodSpec, stage: str) -> int:
+    return recipe.stage(spec.train_field(stage)).steps
+
+
+def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: BenchmarkPaths) -> Check:
+    spec = step.spec
+    run_dir = stage_run_dir(paths.run_root(step.task, spec.name), spec, step.stage, agent)
+    reached, final = checkpoint_step(run_dir), final_step(recipe, spec, step.stage)
+    if reached > final:
+        return Check(False, conflict=f"{run_dir} has a checkpoint at step {reached}, past the recipe's {final}: "
+                     "delete the run to train it again")
+    return Check(reached == final, f"{reached}/{final}", left=1 - reached / final)
+
+
+def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths) -> Check:
+    path = paths.results_file(step.task, step.method)
+    if not path.is_file():
+        return Check(False, f"{recipe.eval_episodes} episode{'s' * (recipe.eval_episodes != 1)}")
+    try:
+        results = load_results(path)
+    except ResultsFileError as error:
+        return Check(False, f"unreadable ({error}); evaluated again")
+    if (results.task, results.method) != (step.task, step.method):
+        return Check(False, conflict=f"{path} holds {results.task} / {results.method}: move it away")
+    n = len(results.episodes)
+    if n != recipe.eval_episodes:
+        return Check(False, conflict=f"{path} has {n} episodes, the recipe asks {recipe.eval_episodes}: "
+                     "delete it to evaluate again")
+    wins = sum(e.success_once for e in results.episodes)
+    return Check(True, f"success {wins}/{n}", left=0.0)
+
+
+def report_command(paths: BenchmarkPaths) -> str:
+    """The `clsdp report` command line the benchmark's report records (and reproduces it)."""
+    return shlex.join([PROGRAM, "report", "--results", str(paths.results_dir), "--out", str(paths.report)])
+
+
+def expected_report(paths: BenchmarkPaths) -> dict[str, str] | None:
+    """The markdown and JSON `make_report` would write from the results folder now (None: no results)."""
+    if not paths.results_dir.is_dir():
+        return None
+    loaded = load_results_files([paths.results_dir])
+    if not loaded:
+        return None
+    report, command = build_report(loaded), report_command(paths)
+    return {".md": render_markdown(report, command), ".json": json.dumps(report_dict(report, command), indent=2) + "\n"}
+
+
+def check_report(paths: BenchmarkPaths) -> Check:
+    try:
+        expected = expected_report(paths)
+    except (ReportError, ResultsFileError) as error:
+        return Check(False, conflict=f"the results in {paths.results_dir} do not make a report: {error}")
+    if expected is None:
+        return Check(False, "no results yet")
+    current = {s: paths.report.with_name(paths.report.name + s) for s in expected}
+    fresh = all(p.is_file() and p.read_text() == expected[s] for s, p in current.items())
+    count = len(json.loads(expected[".json"])["sources"])
+    return Check(fresh, f"{count} results files", left=0.0 if fresh else 1.0)
+
+
+# --- the plan ---------------------------------------------------------------------------------------------------
+
+
+def _state(check: Check, needed: bool) -> str:
+    if check.complete:
+        return DONE
+    if not needed:
+        return NOT_NEEDED
+    return CONFLICT if check.conflict else TODO
+
+
+def _status(check: Check, needed: bool, **extra) -> Status:
+    state = _state(check, needed)
+    detail = check.conflict if state == CONFLICT else check.detail
+    return Status(state, detail, left=check.left if state == TODO else 0.0, rebuild=check.rebuild, **extra)
+
+
+def make_plan(config: BenchmarkConfig, paths: BenchmarkPaths) -> Plan:
+    """Every step with its status, read from the outputs on disk (nothing is written)."""
+    steps = build_steps(config)
+    plan = Plan(config, paths, steps)
+    by_task: dict[str, list[Step]] = {}
+    for step in steps:
+        by_task.setdefault(step.task, []).append(step)
+    for recipe in config.tasks:
+        task_steps = by_task[recipe.task]
+        training_needed = False
+        for spec in config.method_specs():
+            cell = [s for s in task_steps if s.method == spec.name]
+            evaluation = cell[-1]
+            results = check_results(recipe, evaluation, paths)
+            plan.status[evaluation.id] = Status(CONFLICT, results.conflict) if results.conflict else \
+                _status(results, needed=True)
+            needed = set(cell[0].agents) if plan.status[evaluation.id].state == TODO else set()
+            for step in reversed(cell[:-1]):  # the stages, the deployed one first
+                checks = {a: check_training(recipe, step, a, paths) for a in step.agents}
+                todo = tuple(a for a in step.agents if a in needed and not checks[a].complete)
+                conflict = next((c.conflict for a, c in checks.items() if a in todo and c.conflict), "")
+                left = max((checks[a].left for a in todo), default=0.0)
+                detail = "steps " + ", ".join(c.detail for c in checks.values())
+                if all(c.complete for c in checks.values()):
+                    plan.status[step.id] = Status(DONE, detail)
+                elif conflict:
+                    plan.status[step.id] = Status(CONFLICT, conflict)
+                elif todo:
+                    plan.status[step.id] = Status(TODO, detail, agents=todo, left=left)
+                else:
+                    plan.status[step.id] = Status(NOT_NEEDED, detail)
+                training_needed |= bool(todo)
+                needed = set(todo)
+        demos_step, dataset_step = task_steps[0], task_steps[1]
+        dataset = check_dataset(config, recipe, paths)
+        plan.status[dataset_step.id] = _status(dataset, training_needed)
+        plan.status[demos_step.id] = _status(check_demos(config, recipe, paths),
+                                             plan.status[dataset_step.id].state == TODO)
+    report = check_report(paths)
+    plan.status[REPORT_STEP] = Status(CONFLICT, report.conflict) if report.conflict else _status(report, needed=True)
+    return plan

@@ -1,0 +1,357 @@
+"""Run a benchmark's plan: every step still to do, in order, each as the `clsdp` command a user would type.
+
+Each step runs as a subprocess (`python -m clsdp.cli ...`, its output in <output_root>/logs/), so
+that what ran is a command line that can be re-run by hand, and each process gets its own thread
+count: per-agent trainings of one stage run side by side, `workers` at a time with one thread
+each (`clsdp train ... --agent i --resume`, as scripts/liftbarrier_cpu.sh does), a centralized
+method's joint training runs alone with `workers` threads, demos and evaluation use `workers`
+worker processes of one thread. The report is regenerated in-process (`make_report`) after
+every finished cell and at the end. Every start and end goes to the timeline
+(`clsdp.benchmark.timeline`); Ctrl-C or SIGTERM stops the running processes, records the attempt
+as interrupted and leaves every finished output in place, so the next run resumes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import fcntl
+import json
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe
+from clsdp.benchmark.plan import (
+    BenchmarkPaths,
+    Plan,
+    Status,
+    Step,
+    check_report,
+    check_training,
+    expected_report,
+    final_step,
+    make_plan,
+    report_command,
+)
+from clsdp.benchmark.timeline import Timeline
+from clsdp.config import PRESETS
+from clsdp.evaluation.report import ReportError, make_report
+from clsdp.evaluation.results import ResultsFileError, load_results, save_results
+from clsdp.provenance import PROGRAM, git_commit
+from clsdp.runs.layout import stage_run_dir
+from clsdp.training.loop import METRICS_FILE
+
+POLL_SECONDS = 1.0
+
+
+class BenchmarkError(RuntimeError):
+    """A benchmark that cannot go on (a conflict, a failed step, another runner); one line."""
+
+
+@dataclass(frozen=True)
+class Job:
+    """One subprocess of a step."""
+
+    argv: tuple[str, ...]
+    """`clsdp` arguments (without the program)."""
+    log: Path
+    threads: int = 1
+
+    @property
+    def command(self) -> str:
+        return shlex.join([PROGRAM, *self.argv])
+
+
+# --- the commands of each step ----------------------------------------------------------------------------------
+
+
+def demos_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths) -> Job:
+    recipe, size = config.recipe(step.task), str(config.camera_size)
+    return Job(("demos", "--task", step.task, "--num", str(recipe.demos), "--workers", str(config.workers),
+                "--out", str(paths.demos_out), "--camera-height", size, "--camera-width", size), paths.log(step))
+
+
+def dataset_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths, rebuild: bool = False) -> Job:
+    recipe = config.recipe(step.task)
+    return Job(("data", "build", "--demos", str(paths.demo_dir(step.task)), "--out", str(paths.dataset(step.task)),
+                "--image-size", str(recipe.image_size), "--val-ratio", str(recipe.val_ratio),
+                *(("--overwrite",) if rebuild else ())), paths.log(step))
+
+
+def train_job(step: Step, agent: int | None, config: BenchmarkConfig, paths: BenchmarkPaths) -> Job:
+    recipe = config.recipe(step.task)
+    stage = recipe.stage(step.spec.train_field(step.stage))
+    argv = ["train", step.stage, "--method", step.method, "--dataset", str(paths.dataset(step.task)),
+            "--out", str(paths.run_root(step.task, step.method)), "--preset", config.preset, "--seed", str(config.seed),
+            "--resume", "--steps", str(stage.steps)]
+    if stage.eval_every is not None:
+        argv += ["--eval-every", str(stage.eval_every)]
+    if stage.checkpoint_every is not None:
+        argv += ["--checkpoint-every", str(stage.checkpoint_every)]
+    if agent is not None:
+        argv += ["--agent", str(agent)]
+    if recipe.image_size != PRESETS[config.preset]().dims.image_size:  # both models' dims (ExperimentConfig.dims)
+        argv += ["--override", *(f"{part}.dims.image_size={recipe.image_size}" for part in ("contextualizer", "action_expert"))]
+    return Job(tuple(argv), paths.log(step, agent), threads=1 if agent is not None else config.workers)
+
+
+def eval_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths) -> Job:
+    recipe, size = config.recipe(step.task), str(config.camera_size)
+    argv = ["eval", "--task", step.task, "--method", step.method, "--checkpoint", str(paths.run_root(step.task, step.method)),
+            "--episodes", str(recipe.eval_episodes), "--workers", str(config.workers), "--camera-height", size,
+            "--camera-width", size, "--out", str(paths.results_file(step.task, step.method))]
+    if recipe.horizon is not None:
+        argv += ["--max-steps", str(recipe.horizon)]
+    videos = [str(i) for i in config.video_episodes if i < recipe.eval_episodes]
+    if videos:
+        argv += ["--video-episodes", *videos]
+    return Job(tuple(argv), paths.log(step))
+
+
+def step_jobs(step: Step, status: Status, config: BenchmarkConfig, paths: BenchmarkPaths) -> list[Job]:
+    """The subprocesses of a step (none for the report, which runs in-process)."""
+    if step.kind == "demos":
+        return [demos_job(step, config, paths)]
+    if step.kind == "dataset":
+        return [dataset_job(step, config, paths, status.rebuild)]
+    if step.kind == "train":
+        return [train_job(step, agent, config, paths) for agent in status.agents]
+    if step.kind == "eval":
+        return [eval_job(step, config, paths)]
+    return []
+
+
+# --- running ----------------------------------------------------------------------------------------------------
+
+
+def _tail(path: Path, lines: int = 5) -> str:
+    try:
+        with open(path, "rb") as f:
+            f.seek(max(0, f.seek(0, os.SEEK_END) - 8192))
+            text = f.read().decode(errors="replace").replace("\r", "\n")
+    except OSError:
+        return ""
+    return "\n".join([line for line in text.splitlines() if line.strip()][-lines:])
+
+
+def _die_with_parent() -> None:
+    """In the child (Linux): get SIGTERM when the runner dies, even by SIGKILL, so that no training
+    outlives it and races the next run on the same checkpoints."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _start(job: Job) -> subprocess.Popen:
+    job.log.parent.mkdir(parents=True, exist_ok=True)
+    with open(job.log, "a") as log:
+        log.write(f"\n$ {job.command}\n")
+        log.flush()
+        env = {**os.environ, "OMP_NUM_THREADS": str(job.threads), "MKL_NUM_THREADS": str(job.threads)}
+        return subprocess.Popen([sys.executable, "-m", "clsdp.cli", *job.argv], stdout=log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, env=env,
+                                preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+
+
+def run_jobs(jobs: list[Job], limit: int, on_poll: Callable[[], None] = lambda: None) -> None:
+    """Run the jobs, at most `limit` at a time; BenchmarkError for the first that fails (the others are stopped)."""
+    pending, running = list(jobs), []
+    try:
+        while pending or running:
+            while pending and len(running) < limit:
+                job = pending.pop(0)
+                running.append((job, _start(job)))
+            for job, process in list(running):
+                code = process.poll()
+                if code is None:
+                    continue
+                running.remove((job, process))
+                if code != 0:
+                    tail = _tail(job.log)
+                    if tail:
+                        print(tail, file=sys.stderr)
+                    raise BenchmarkError(f"`{job.command}` exited with status {code} (log: {job.log})")
+            on_poll()
+            if pending or running:
+                time.sleep(POLL_SECONDS)
+    finally:
+        for _, process in running:
+            process.terminate()
+        for _, process in running:
+            try:
+                process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+
+
+def _logged_step(path: Path) -> int:
+    """The last step a training run logged to its metrics.jsonl (0 when none)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(max(0, f.seek(0, os.SEEK_END) - 16384))
+            lines = f.read().decode(errors="replace").splitlines()
+        return int(json.loads(lines[-1])["step"])
+    except (OSError, IndexError, ValueError, KeyError, TypeError):
+        return 0
+
+
+def record_provenance(path: Path, command: str, config: BenchmarkConfig, recipe: TaskRecipe, invocation: str) -> None:
+    """Add the `clsdp eval` command and the benchmark (name, file, recipe) to a results file's config."""
+    results = load_results(path)
+    benchmark = {"name": config.name, "file": config.source, "invocation": invocation, "preset": config.preset,
+                 "camera_size": config.camera_size, "workers": config.workers, "seed": config.seed,
+                 "recipe": dataclasses.asdict(recipe)}
+    save_results(dataclasses.replace(results, config={**results.config, "command": command, "benchmark": benchmark}),
+                 path)
+
+
+def write_report(paths: BenchmarkPaths) -> None:
+    try:
+        make_report([paths.results_dir], paths.report, command=report_command(paths))
+    except (ReportError, ResultsFileError) as error:
+        raise BenchmarkError(f"report: {error}") from None
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt (so running processes are stopped and the attempt recorded)."""
+    def handler(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def _lock(paths: BenchmarkPaths) -> Iterator[None]:
+    """One runner per output folder at a time."""
+    paths.output_root.mkdir(parents=True, exist_ok=True)
+    with open(paths.output_root / "benchmark.lock", "w") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise BenchmarkError(f"another `{PROGRAM} benchmark` is running on {paths.output_root}") from None
+        yield
+
+
+class Runner:
+    """Runs one plan's steps, with a progress display and the timeline."""
+
+    def __init__(self, plan: Plan, invocation: str, console: Console | None = None) -> None:
+        self.plan, self.config, self.paths = plan, plan.config, plan.paths
+        self.invocation = invocation
+        self.console = console or Console()
+        self.timeline = Timeline(self.paths.timeline)
+
+    def run(self) -> list[str]:
+        """Run every step to do; return the ids of the steps that ran."""
+        conflicts = self.plan.conflicts()
+        if conflicts:
+            more = f" (and {len(conflicts) - 1} more: see --plan)" if len(conflicts) > 1 else ""
+            raise BenchmarkError(f"{conflicts[0].id}: {self.plan.status[conflicts[0].id].detail}{more}")
+        todo = self.plan.todo()
+        if not todo:
+            self.console.print(f"benchmark {self.config.name}: every step is done")
+            return []
+        ran: list[str] = []
+        columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                   TimeElapsedColumn())
+        with _lock(self.paths), _sigterm_as_interrupt(), Progress(*columns, console=self.console) as progress:
+            self.timeline.append("run", f"{self.invocation} (commit {git_commit()[:12]})")
+            overall = progress.add_task(f"benchmark {self.config.name}", total=len(todo))
+            for step in todo:
+                if self._run_step(step, self.plan.status[step.id], progress):
+                    ran.append(step.id)
+                progress.advance(overall)
+        return ran
+
+    def _run_step(self, step: Step, status: Status, progress: Progress) -> bool:
+        if step.kind == "report" and (expected_report(self.paths) is None or check_report(self.paths).complete):
+            return False  # no results yet, or regenerated after the last cell already
+        start = time.perf_counter()
+        self.timeline.append("start", step.id)
+        task = progress.add_task(step.label, total=None)
+        try:
+            self._execute(step, status, progress, task)
+        except KeyboardInterrupt:
+            self.timeline.append("interrupted", step.id, time.perf_counter() - start)
+            raise
+        except BaseException:
+            self.timeline.append("failed", step.id, time.perf_counter() - start)
+            raise
+        finally:
+            progress.remove_task(task)
+        seconds = time.perf_counter() - start
+        self.timeline.append("done", step.id, seconds)
+        progress.console.print(f"{step.label}: done in {seconds / 60:.1f} min")
+        if step.kind == "eval":
+            self._report(progress)
+        return True
+
+    def _report(self, progress: Progress) -> None:
+        start = time.perf_counter()
+        self.timeline.append("start", "report")
+        try:
+            write_report(self.paths)
+        except BaseException:
+            self.timeline.append("failed", "report", time.perf_counter() - start)
+            raise
+        self.timeline.append("done", "report", time.perf_counter() - start)
+        progress.console.print(f"report: {self.paths.report}.md")
+
+    def _execute(self, step: Step, status: Status, progress: Progress, task: int) -> None:
+        if step.kind == "report":
+            write_report(self.paths)
+            return
+        jobs = step_jobs(step, status, self.config, self.paths)
+        limit = self.config.workers if step.kind == "train" else 1
+        run_jobs(jobs, limit, self._poller(step, status, progress, task))
+        if step.kind == "train":
+            recipe = self.config.recipe(step.task)
+            for agent in status.agents:
+                check = check_training(recipe, step, agent, self.paths)
+                if not check.complete:
+                    raise BenchmarkError(f"{step.id}: the run finished but its latest checkpoint is at step {check.detail}")
+        if step.kind == "eval":
+            (job,) = jobs
+            record_provenance(self.paths.results_file(step.task, step.method), job.command, self.config,
+                              self.config.recipe(step.task), self.invocation)
+
+    def _poller(self, step: Step, status: Status, progress: Progress, task: int) -> Callable[[], None]:
+        """Updates the step's progress bar from its outputs (training steps, recorded demos)."""
+        recipe = self.config.recipe(step.task) if step.task else None
+        if step.kind == "train" and recipe is not None:
+            final = final_step(recipe, step.spec, step.stage)
+            root = self.paths.run_root(step.task, step.method)
+            files = [stage_run_dir(root, step.spec, step.stage, a) / METRICS_FILE for a in status.agents]
+            progress.update(task, total=final * len(files))
+            return lambda: progress.update(task, completed=sum(min(final, _logged_step(f)) for f in files))
+        if step.kind == "demos" and recipe is not None:
+            folder = self.paths.demo_dir(step.task)
+            progress.update(task, total=recipe.demos)
+            return lambda: progress.update(task, completed=min(recipe.demos, len(list(folder.glob("seed_*.h5")))))
+        return lambda: None
+
+
+def run_benchmark(config: BenchmarkConfig, paths: BenchmarkPaths, invocation: str,
+                  console: Console | None = None) -> list[str]:
+    """Make the plan and run what is to do; returns the ids of the steps that ran."""
+    return Runner(make_plan(config, paths), invocation, console).run()
+

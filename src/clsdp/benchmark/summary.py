@@ -1,0 +1,50 @@
+"""`clsdp benchmark --plan`: every step with its state and its estimated and measured hours."""
+
+from __future__ import annotations
+
+from clsdp.benchmark.cost import CALIBRATION, estimate_seconds, remaining_seconds
+from clsdp.benchmark.plan import DONE, Plan
+from clsdp.benchmark.timeline import Timeline
+
+
+def _hours(seconds: float | None) -> str:
+    return "-" if seconds is None else f"{seconds / 3600:.2f}"
+
+
+def format_plan(plan: Plan) -> str:
+    """The plan as plain text (one line per step, then hours per task)."""
+    config, paths = plan.config, plan.paths
+    measured = Timeline(paths.timeline).measured()
+    methods = [s.name for s in config.method_specs()]
+    untuned = [r.task for r in config.tasks if not r.tuned]
+    lines = [
+        f"benchmark {config.name} ({config.source}): preset {config.preset}, {len(config.tasks)} tasks x "
+        f"{len(methods)} methods ({', '.join(methods)}), {config.camera_size}x{config.camera_size} cameras, "
+        f"{config.workers} workers",
+        f"  outputs {paths.output_root} | results {paths.results_dir} | report {paths.report}.md",
+        f"  estimated: per-step model calibrated on {CALIBRATION}; measured: {paths.timeline}",
+    ]
+    if untuned:
+        lines.append(f"  untuned recipes (first guesses, not yet shown to learn): {', '.join(untuned)}")
+    width = max(len(s.label) for s in plan.steps) + 2
+    lines += ["", f"{'step':<{width}}{'state':<12}{'est. h':>8}{'meas. h':>9}  detail"]
+    per_task: dict[str, list[float]] = {}
+    for step in plan.steps:
+        status = plan.status[step.id]
+        estimate = estimate_seconds(step, config, paths)
+        seconds = measured.get(step.id)
+        lines.append(f"{step.label:<{width}}{status.state:<12}{_hours(estimate):>8}{_hours(seconds):>9}  {status.detail}")
+        totals = per_task.setdefault(step.task or "report", [0, 0, 0.0, 0.0, 0.0])
+        totals[0] += 1
+        totals[1] += status.state == DONE
+        totals[2] += estimate
+        totals[3] += remaining_seconds(step, status, config, paths)
+        totals[4] += seconds or 0.0
+    lines += ["", f"{'task':<22}{'steps':>6}{'done':>6}{'est. h':>9}{'left h':>9}{'meas. h':>9}"]
+    for task, (n, done, est, left, meas) in per_task.items():
+        lines.append(f"{task:<22}{n:>6}{done:>6}{_hours(est):>9}{_hours(left):>9}{_hours(meas):>9}")
+    n, done, est, left, meas = (sum(t[i] for t in per_task.values()) for i in range(5))
+    lines.append(f"{'all':<22}{n:>6}{done:>6}{_hours(est):>9}{_hours(left):>9}{_hours(meas):>9}")
+    lines.append("\nest. h: the whole step; left h: what the model gives for the steps still to do (resumed ones "
+                 "from their progress); meas. h: the timeline's ended attempts.")
+    return "\n".join(lines)

@@ -1,0 +1,69 @@
+"""`clsdp analyze attribution | attention` end to end on a 1-step synthetic CLS-DP run."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from clsdp.analysis.attention_study import attention_masses
+from clsdp.cli import main
+from clsdp.config import ExperimentConfig
+from clsdp.models.contextualizer import ContextualizerPrior
+
+FAST = ["--synthetic", "--synthetic-samples", "4", "--batch-size", "2", "--steps", "1", "--warmup-steps", "0",
+        "--checkpoint-every", "1", "--log-every", "1"]
+CAMERA = ["--camera-height", "32", "--camera-width", "32"]
+
+
+@pytest.fixture(scope="module")
+def run_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("analysis") / "run"
+    main(["train", "contextualizer", *FAST, "--out", str(root)])
+    main(["train", "action-expert", *FAST, "--out", str(root)])
+    return root
+
+
+def test_attribution_writes_a_strip_and_checked_maps(run_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "attribution"
+    main(["analyze", "attribution", "--task", "LiftBarrier", "--checkpoint", str(run_root), "--method", "clsdp",
+          "--steps", "0", "2", "--ig-steps", "8", *CAMERA, "--out", str(out)])
+    result = json.loads((out / "attribution.json").read_text())
+    assert result["schema"] == "clsdp.attribution/1" and result["commit"] and result["config"]["agent"] == 0
+    (maps,) = result["methods"].values()
+    assert [m["step"] for m in maps] == [0, 2]
+    assert all(m["completeness_error"] == abs(m["attribution_sum"] - (m["target"] - m["baseline_target"])) for m in maps)
+    assert (out / "attribution.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_attention_masses_split_between_text_and_image(run_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "attention"
+    main(["analyze", "attention", "--task", "LiftBarrier", "--checkpoint", str(run_root), "--seeds", "2",
+          "--instructions", "3", *CAMERA, "--out", str(out)])
+    result = json.loads((out / "attention.json").read_text())
+    assert result["schema"] == "clsdp.attention/1" and len(result["agents"]) == 2
+    for agent in result["agents"]:
+        assert agent["text_mass"] + agent["image_mass"] == pytest.approx(1.0, abs=1e-5)
+        assert agent["delta"] == pytest.approx(agent["text_mass"] - agent["image_mass"])
+    assert (out / "attention.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_bad_options_are_one_line(run_root: Path, tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="give one --method per --checkpoint"):
+        main(["analyze", "attribution", "--task", "LiftBarrier", "--checkpoint", str(run_root), str(run_root),
+              "--method", "clsdp", "--out", str(tmp_path / "a")])
+    with pytest.raises(SystemExit, match="has no contextualizer prior"):
+        main(["train", "action-expert", *FAST, "--method", "wo_cls", "--out", str(tmp_path / "wo")])
+        main(["analyze", "attention", "--task", "LiftBarrier", "--checkpoint", str(tmp_path / "wo"), "--method",
+              "wo_cls", *CAMERA, "--out", str(tmp_path / "b")])
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_attention_masses_average_over_frames_and_phrasings(tiny_cfg: ExperimentConfig) -> None:
+    prior = ContextualizerPrior(tiny_cfg.contextualizer).eval()
+    images = torch.rand(3, 3, 32, 32, generator=torch.Generator().manual_seed(0))
+    text, image = attention_masses(prior, images, ["lift the pot together", "lift it now"])
+    assert text.shape == image.shape == (tiny_cfg.contextualizer.fusion_layers,)
+    assert ((text + image) == pytest.approx(1.0, abs=1e-5)) and (text > 0).all() and (image > 0).all()

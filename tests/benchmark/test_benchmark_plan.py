@@ -1,0 +1,208 @@
+"""`clsdp benchmark`: the committed configs, the plan and its states, the cost model, bad input (no simulator runs)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+from datetime import datetime
+from pathlib import Path
+
+import pytest
+
+from clsdp.benchmark.commands import benchmark_command
+from clsdp.benchmark.config import load_config
+from clsdp.benchmark.cost import CostModel, estimate_seconds
+from clsdp.benchmark.plan import CONFLICT, DONE, NOT_NEEDED, TODO, BenchmarkPaths, Step, make_plan
+from clsdp.benchmark.runner import step_jobs
+from clsdp.benchmark.timeline import Timeline
+from clsdp.config import PRESETS
+from clsdp.envs.registry import TASK_SPECS
+from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
+from clsdp.methods import DEFAULT_METHOD, METHODS
+from clsdp.runs.layout import CONFIG_FILE, checkpoint_path, stage_run_dir
+
+REPO = Path(__file__).resolve().parents[2]
+BENCHMARK_METHODS = [name for name, spec in METHODS.items() if not spec.diagnostic]
+
+
+def _expected_ids(config) -> list[str]:
+    ids = []
+    for recipe in config.tasks:
+        ids += [f"{recipe.task}/demos", f"{recipe.task}/dataset"]
+        for spec in config.method_specs():
+            ids += [f"{recipe.task}/{spec.name}/{stage}" for stage in spec.stages] + [f"{recipe.task}/{spec.name}/eval"]
+    return [*ids, "report"]
+
+
+def test_the_cpu_benchmark_covers_every_task_and_method_with_the_scripts_liftbarrier_recipe() -> None:
+    config = load_config("cpu")
+    assert [r.task for r in config.tasks] == list(TASK_SPECS)
+    assert [s.name for s in config.method_specs()] == BENCHMARK_METHODS
+    assert (config.preset, config.camera_size, config.workers, config.seed) == ("cpu", 128, 2, 0)
+    lift = config.recipe("LiftBarrier")
+    assert (lift.demos, lift.image_size, lift.val_ratio, lift.eval_episodes, lift.horizon) == (100, 64, 0.1, 100, None)
+    assert (lift.stage1.steps, lift.stage1.eval_every, lift.stage2.steps) == (2000, 250, 8000)
+    assert lift.tuned and not any(r.tuned for r in config.tasks if r.task != "LiftBarrier")
+    # The script relies on the preset's step counts and stage-2 cadence: the recipe spells the same numbers.
+    preset = PRESETS["cpu"]()
+    assert (preset.stage1.steps, preset.stage2.steps, preset.dims.image_size) == (2000, 8000, 64)
+    assert lift.stage2.eval_every is None and lift.stage2.checkpoint_every is None
+
+
+def test_liftbarriers_commands_are_the_scripts(tmp_path: Path) -> None:
+    """Every flag the benchmark passes for LiftBarrier is the one scripts/liftbarrier_cpu.sh passes."""
+    script = (REPO / "scripts" / "liftbarrier_cpu.sh").read_text()
+    config = load_config("cpu").select(("LiftBarrier",))
+    plan = make_plan(config, BenchmarkPaths.of(config, tmp_path))
+    argv = {step.id: " ".join(job.argv) for step in plan.steps for job in step_jobs(step, plan.status[step.id], config, plan.paths)[:1]}
+    assert "--num 100 --workers 2" in argv["LiftBarrier/demos"] and "--num 100 --workers 2" in script
+    assert "--camera-height 128 --camera-width 128" in argv["LiftBarrier/demos"]
+    assert "CAM=(--camera-height 128 --camera-width 128)" in script
+    assert argv["LiftBarrier/dataset"].endswith("--image-size 64 --val-ratio 0.1")
+    assert "--image-size 64 --val-ratio 0.1" in script
+    stage1 = argv[f"LiftBarrier/{DEFAULT_METHOD}/contextualizer"]
+    assert "--seed 0 --resume --steps 2000 --eval-every 250 --agent 0" in stage1 and "--override" not in stage1
+    assert "contextualizer --eval-every 250" in script and "--seed 0 --resume" in script
+    evaluation = argv[f"LiftBarrier/{DEFAULT_METHOD}/eval"]
+    assert "--episodes 100 --workers 2 --camera-height 128 --camera-width 128" in evaluation
+    assert evaluation.endswith("--video-episodes 0 1") and "--max-steps" not in evaluation
+    assert re.search(r"--episodes 100 --workers 2 \\\n\s+\"\$\{CAM\[@\]\}\" --out \"\$file\" --video-episodes 0 1", script)
+
+
+def test_the_cpu_plan_on_an_empty_folder_lists_every_step_to_do(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = load_config("cpu")
+    plan = make_plan(config, BenchmarkPaths.of(config, tmp_path))
+    assert [s.id for s in plan.steps] == _expected_ids(config)
+    assert len(plan.steps) == 6 * 2 + 6 * sum(len(s.stages) + 1 for s in config.method_specs()) + 1
+    assert {plan.status[s.id].state for s in plan.steps} == {TODO}
+    for step in plan.steps:
+        if step.kind == "train":
+            agents = (None,) if step.spec.centralized else tuple(range(TASK_SPECS[step.task].num_agents))
+            assert step.agents == agents == plan.status[step.id].agents
+        assert estimate_seconds(step, config, plan.paths) > 0
+    benchmark_command(["--config", "cpu", "--plan", "--root", str(tmp_path)])
+    out = capsys.readouterr().out
+    for step in plan.steps:
+        assert re.search(rf"^{re.escape(step.label)}\s+to do\s+\d+\.\d\d\s+-", out, re.M), step.label
+    assert re.search(r"^all\s+67\s+0\s+\d+\.\d\d\s+\d+\.\d\d\s+0\.00$", out, re.M)
+    assert not any(tmp_path.iterdir()), "--plan writes nothing"
+
+
+def _fake_checkpoint(run_dir: Path, step: int) -> Path:
+    ckpt = checkpoint_path(run_dir, step)
+    ckpt.mkdir(parents=True)
+    (ckpt / CONFIG_FILE).write_text("{}")
+    return ckpt
+
+
+def _fake_results(path: Path, task: str, method: str, episodes: int) -> None:
+    eps = tuple(Episode(seed=1_000_000 + k, instruction="lift", success_once=k == 0, success_at_end=False, length=5,
+                        success_original_once=k == 0, first_steps={"success": 3} if k == 0 else {})
+                for k in range(episodes))
+    save_results(EvalResults(task=task, num_agents=2, method=method, method_label=METHODS[method].label, preset="cpu",
+                             encoder="e", checkpoint="runs", config={}, commit="c", instruction_split="heldout",
+                             parameters=Parameters(deployment=1, training_only=0), episodes=eps), path)
+
+
+def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_path: Path) -> None:
+    """Smoke config: the default method's cell has results (its training is not needed even though its
+    runs are gone); the centralized cell is half trained; a results file of the wrong size is a conflict."""
+    config = load_config("smoke")
+    paths = BenchmarkPaths.of(config, tmp_path)
+    default, joint = (s for s in config.method_specs())
+    assert default.name == DEFAULT_METHOD and joint.centralized and len(default.stages) == 2
+    _fake_results(paths.results_file("LiftBarrier", default.name), "LiftBarrier", default.name, 1)
+    _fake_checkpoint(stage_run_dir(paths.run_root("LiftBarrier", joint.name), joint, joint.policy_stage), 2)
+    plan = make_plan(config, paths)
+    state = {s.id: plan.status[s.id] for s in plan.steps}
+    assert state[f"LiftBarrier/{default.name}/eval"].state == DONE
+    assert state[f"LiftBarrier/{default.name}/eval"].detail == "success 1/1"
+    assert {state[f"LiftBarrier/{default.name}/{stage}"].state for stage in default.stages} == {NOT_NEEDED}
+    resumed = state[f"LiftBarrier/{joint.name}/{joint.policy_stage}"]
+    assert (resumed.state, resumed.detail, resumed.left) == (TODO, "steps 2/4", 0.5)
+    assert state["LiftBarrier/demos"].state == state["LiftBarrier/dataset"].state == TODO
+    assert state["report"].state == TODO
+
+    # One agent of the default method's last stage finished, the other not: only the other is to do.
+    paths.results_file("LiftBarrier", default.name).unlink()
+    ae = Step("train", "LiftBarrier", default.name, default.policy_stage, (0, 1))
+    _fake_checkpoint(stage_run_dir(paths.run_root("LiftBarrier", default.name), default, ae.stage, 0), 4)
+    _fake_checkpoint(stage_run_dir(paths.run_root("LiftBarrier", default.name), default, default.stages[0], 1), 2)
+    state = make_plan(config, paths).status
+    assert (state[ae.id].state, state[ae.id].agents) == (TODO, (1,))
+    first = state[f"LiftBarrier/{default.name}/{default.stages[0]}"]
+    assert first.state == NOT_NEEDED, "agent 1's stage 1 is done; agent 0's is not needed (its stage 2 is done)"
+
+    _fake_results(paths.results_file("LiftBarrier", joint.name), "LiftBarrier", joint.name, 3)
+    plan = make_plan(config, paths)
+    assert plan.status[f"LiftBarrier/{joint.name}/eval"].state == CONFLICT
+    with pytest.raises(SystemExit, match=r"has 3 episodes, the recipe asks 1: delete it"):
+        benchmark_command(["--config", "smoke", "--root", str(tmp_path)])
+
+
+def _one_line_error(argv: list[str], match: str) -> None:
+    with pytest.raises(SystemExit) as info:
+        benchmark_command(argv)
+    message = str(info.value.code)
+    assert message.startswith("clsdp benchmark: error: ") and "\n" not in message, message
+    assert re.search(match, message), message
+
+
+def test_bad_input_gives_one_error_line(tmp_path: Path) -> None:
+    _one_line_error(["--tasks", "Bogus", "--plan"], r"unknown task 'Bogus'; choose one of: LiftBarrier")
+    _one_line_error(["--methods", "bogus", "--plan"], r"unknown method 'bogus'")
+    _one_line_error(["--config", "smoke", "--tasks", "TakePhoto", "--plan"], r"task 'TakePhoto' is not in benchmark 'smoke'")
+    diagnostic = next(name for name, spec in METHODS.items() if spec.diagnostic)
+    _one_line_error(["--methods", diagnostic, "--plan"], rf"method '{diagnostic}' is not in benchmark 'cpu'")
+    _one_line_error(["--config", "nope", "--plan"], r"unknown benchmark config 'nope'; choose one of: cpu, smoke")
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"name": "x",\n "preset": }')
+    _one_line_error(["--config", str(broken), "--plan"], rf"{re.escape(str(broken))}: not valid JSON \(.*line 2")
+    good = json.loads((REPO / "benchmarks" / "smoke.json").read_text())
+    cases = {"unknown field": ({"tasks": [{**good["tasks"][0], "demo": 3}]}, r"tasks\[0\]: unknown field 'demo'"),
+             "wrong type": ({"workers": "2"}, r"workers: expected int, got \"2\""),
+             "bad task": ({"tasks": [{**good["tasks"][0], "task": "Lift"}]}, r"bad_task\.json: unknown task 'Lift'"),
+             "small image": ({"tasks": [{**good["tasks"][0], "image_size": 32}]}, r"image_size: 32 is below the cpu preset's 64"),
+             "diagnostic": ({"methods": [diagnostic]}, r"is a diagnostic"),
+             "no validation": ({"tasks": [{**good["tasks"][0], "stage2": {"steps": 4}}]}, r"stage2\.eval_every: validation every 1000")}
+    for name, (change, match) in cases.items():
+        path = tmp_path / f"{name.replace(' ', '_')}.json"
+        path.write_text(json.dumps({**good, **change}))
+        _one_line_error(["--config", str(path), "--plan"], match)
+
+
+def test_the_cost_model_is_the_liftbarrier_timelines() -> None:
+    """The constants are the first run of docs/results/liftbarrier_cpu/timeline.txt, divided as cost.py says."""
+    lines = (REPO / "docs" / "results" / "liftbarrier_cpu" / "timeline.txt").read_text().splitlines()[:10]
+    stamps = [datetime.strptime(line.split()[0], "%Y-%m-%dT%H:%M:%SZ") for line in lines]
+    took = [(b - a).total_seconds() for a, b in zip(stamps, stamps[1:], strict=False)]
+    demos, dataset, wo_train, wo_eval, s1, s2, cls_eval, joint, joint_eval = took
+    frames = 100 * 114.66 * 2
+    model = CostModel()
+    expected = {"demo_agent_step": demos / frames, "dataset_agent_frame": dataset / frames, "stage1_step": s1 / 2000,
+                "stage2_step": (wo_train + s2) / 2 / 8000, "joint_step_agent": joint / 8000 / 2,
+                "eval_agent_step": (wo_eval + cls_eval + joint_eval) / 3 / (100 * 500 * 2)}
+    for name, value in expected.items():
+        assert getattr(model, name) == pytest.approx(value, rel=0.01), name
+    expert = json.loads((REPO / "docs" / "expert_report.json").read_text())["tasks"][0]
+    assert (expert["task"], round(expert["mean_steps_successful"], 2)) == ("LiftBarrier", 114.66)
+
+
+def test_the_timeline_counts_every_ended_attempt(tmp_path: Path) -> None:
+    timeline = Timeline(tmp_path / "timeline.txt")
+    timeline.append("run", "clsdp benchmark --config cpu (commit abc)")
+    for event, seconds in (("start", None), ("interrupted", 30.0), ("start", None), ("done", 12.5), ("start", None)):
+        timeline.append(event, "LiftBarrier/demos", seconds)
+    timeline.append("start", "LiftBarrier/dataset")
+    timeline.append("failed", "LiftBarrier/dataset", 2.0)
+    assert timeline.measured() == {"LiftBarrier/demos": 42.5, "LiftBarrier/dataset": 2.0}
+    assert timeline.starts() == ["LiftBarrier/demos"] * 3 + ["LiftBarrier/dataset"]
+
+
+def test_select_keeps_the_configs_order() -> None:
+    config = load_config("cpu")
+    picked = config.select(("TakePhoto", "LiftBarrier-rf"), tuple(reversed(BENCHMARK_METHODS[:2])))
+    assert [r.task for r in picked.tasks] == ["LiftBarrier", "TakePhoto"]
+    assert [s.name for s in picked.method_specs()] == BENCHMARK_METHODS[:2]
+    assert dataclasses.replace(picked, tasks=config.tasks, methods=config.methods) == config
