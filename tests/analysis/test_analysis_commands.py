@@ -64,6 +64,8 @@ def test_bad_options_are_one_line(run_root: Path, tmp_path: Path) -> None:
 def test_attention_masses_average_over_frames_and_phrasings(tiny_cfg: ExperimentConfig) -> None:
     prior = ContextualizerPrior(tiny_cfg.contextualizer).eval()
     images = torch.rand(3, 3, 32, 32, generator=torch.Generator().manual_seed(0))
-    text, image = attention_masses(prior, images, ["lift the pot together", "lift it now"])
+    masses = attention_masses(prior, images, ["lift the pot together", "lift it now"])
+    text, image = masses.text, masses.image
     assert text.shape == image.shape == (tiny_cfg.contextualizer.fusion_layers,)
     assert ((text + image) == pytest.approx(1.0, abs=1e-5)) and (text > 0).all() and (image > 0).all()
+    assert masses.image_tokens == 4 and 0 < masses.text_tokens <= 16  # 2x2 cells; real tokens of 16 slots

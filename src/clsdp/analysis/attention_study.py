@@ -51,9 +51,22 @@ class AttentionArgs:
     out: Path = Path("outputs/analysis/attention")
 
 
+@dataclass(frozen=True)
+class Masses:
+    """Mean attention mass of the fused query per fusion layer, over (frame, phrasing) pairs."""
+
+    text: np.ndarray
+    """(L,) mass on the instruction's tokens."""
+    image: np.ndarray
+    """(L,) mass on the image's tokens; text + image = 1."""
+    text_tokens: float
+    """Mean number of real (unpadded) instruction tokens."""
+    image_tokens: int
+
+
 @torch.no_grad()
-def attention_masses(prior: torch.nn.Module, images: torch.Tensor, texts: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """Mean (text, image) mass per fusion layer, (L,) each, over every (image, text) pair.
+def attention_masses(prior: torch.nn.Module, images: torch.Tensor, texts: list[str]) -> Masses:
+    """The prior's text and image mass over every (image, text) pair.
 
     images (F, 3, s, s) in [0, 1]; texts: T phrasings; every frame is read with every phrasing.
     """
@@ -64,7 +77,9 @@ def attention_masses(prior: torch.nn.Module, images: torch.Tensor, texts: list[s
         text, img = attention.masses()  # (L, T) each
         text_sum, image_sum = text_sum + text.sum(1), image_sum + img.sum(1)
     pairs = len(images) * len(texts)
-    return (text_sum / pairs).numpy(), (image_sum / pairs).numpy()
+    image_tokens = attention.maps[0].shape[1] - attention.num_text
+    return Masses((text_sum / pairs).numpy(), (image_sum / pairs).numpy(),
+                  float(attention.text_valid.sum(1).float().mean()), image_tokens)
 
 
 def first_frames(args: AttentionArgs, image_size: int) -> list[torch.Tensor]:
@@ -87,7 +102,7 @@ def plot_masses(per_agent: list[dict], path: Path, title: str) -> None:
     """Bars of the text and image mass per agent (mean over layers), Delta in the labels."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(1.8 + 1.3 * len(per_agent), 3.2))
+    fig = Figure(figsize=(2.6 + 1.3 * len(per_agent), 3.4))
     ax = fig.subplots()
     x = np.arange(len(per_agent))
     text = [a["text_mass"] for a in per_agent]
@@ -97,8 +112,8 @@ def plot_masses(per_agent: list[dict], path: Path, title: str) -> None:
     ax.set_xticks(x, [f"agent {a['agent']}\nΔ={a['delta']:+.3f}" for a in per_agent])
     ax.set_ylim(0, 1)
     ax.set_ylabel("attention mass of the fused query")
-    ax.legend(fontsize=8)
-    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="center left")
+    ax.set_title(title, fontsize=8)
     fig.tight_layout()
     with atomic_output(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
@@ -119,14 +134,16 @@ def run_attention(args: AttentionArgs) -> Path:
     frames = first_frames(args, policies[0].dims.image_size)
     per_agent = []
     for i, (prior, images) in enumerate(zip(priors, frames, strict=True)):
-        text, image = attention_masses(prior, images, texts)
-        per_agent.append({"agent": i, "text_mass_per_layer": text.tolist(), "image_mass_per_layer": image.tolist(),
-                          "text_mass": float(text.mean()), "image_mass": float(image.mean()),
-                          "delta": float(text.mean() - image.mean())})
+        m = attention_masses(prior, images, texts)
+        text, image = float(m.text.mean()), float(m.image.mean())
+        per_agent.append({"agent": i, "text_mass_per_layer": m.text.tolist(), "image_mass_per_layer": m.image.tolist(),
+                          "text_mass": text, "image_mass": image, "delta": text - image,
+                          "text_tokens": m.text_tokens, "image_tokens": m.image_tokens,
+                          "text_mass_per_token": text / m.text_tokens, "image_mass_per_token": image / m.image_tokens})
     delta = float(np.mean([a["delta"] for a in per_agent]))
     args.out.mkdir(parents=True, exist_ok=True)
     plot_masses(per_agent, args.out / "attention.png",
-                f"{task.name}, {spec.label}: prior attention, {args.seeds} seeds x {args.instructions} held-out "
+                f"{task.name}, {spec.label}: prior attention\n{args.seeds} seeds x {args.instructions} held-out "
                 f"instructions, Δ = {delta:+.3f}")
     payload = {"task": task.name, "method": spec.name, "method_label": spec.label, "seeds": args.seeds,
                "instructions": args.instructions, "delta": delta, "agents": per_agent}
