@@ -127,6 +127,12 @@ class MethodSpec(ABC):
             return cfg.prior_encoder_name
         return f"{NO_PRIOR}; image {cfg.action_expert.image_encoder.name}(trained)"
 
+    def previous_stage(self, stage: str) -> str | None:
+        """The stage whose trained model `stage` is built from (None for the first stage)."""
+        self.check_stage(stage)
+        index = self.stages.index(stage)
+        return self.stages[index - 1] if index else None
+
     def train_field(self, stage: str) -> str:
         """The `ExperimentConfig` field of `stage`'s optimizer settings: `stage2` for the deployed
         policy, `stage1` for a stage before it."""

@@ -144,7 +144,7 @@ class ContextualizerPrior(nn.Module):
         mu, logsig = self.head(summary).chunk(2, dim=-1)  # (B, Z) each
         if not return_attention:
             return mu, logsig
-        return mu, logsig, PriorAttention(tuple(maps), valid.shape[1], valid)
+        return mu, logsig, PriorAttention(tuple(maps), valid)
 
 
 @dataclass(frozen=True)
@@ -153,10 +153,13 @@ class PriorAttention:
 
     maps: tuple[torch.Tensor, ...]
     """Per layer (B, T + P); each row sums to 1."""
-    num_text: int
-    """T: text token slots (padded ones get weight 0)."""
     text_valid: torch.Tensor
-    """(B, T) True where a text token is real."""
+    """(B, T) True where a text token is real (padded slots get weight 0)."""
+
+    @property
+    def num_text(self) -> int:
+        """T: text token slots."""
+        return self.text_valid.shape[1]
 
     def masses(self) -> tuple[torch.Tensor, torch.Tensor]:
         """(text mass, image mass), each (L, B): the weight on each modality per layer; they sum to 1."""

@@ -15,11 +15,9 @@ def build_stage(stage: str, cfg: ExperimentConfig, normalizer: Normalizer, previ
     """`stage` of `cfg`'s method; a stage after the method's first is built from the checkpoint of
     the stage before it (`previous_ckpt`, EMA weights), which the first stage must not be given."""
     spec = method_of(cfg)
-    spec.check_stage(stage)
-    index = spec.stages.index(stage)
+    before = spec.previous_stage(stage)
     previous, extra = None, {}
-    if index > 0:
-        before = spec.stages[index - 1]
+    if before is not None:
         if previous_ckpt is None:
             raise ValueError(f"the {stage} stage of {spec.name!r} needs a trained {before} checkpoint")
         previous = load_stage_model(previous_ckpt, before, cfg.dims.num_agents, cfg.dims.action_dim)

@@ -123,10 +123,9 @@ def _check_resume(job: TrainJob, run_dir: Path, cfg: ExperimentConfig) -> None:
 
 def _previous_checkpoint(job: TrainJob, spec: MethodSpec, agent: int | None) -> Path | None:
     """The latest checkpoint of the stage before `job.stage` (None for a method's first stage)."""
-    index = spec.stages.index(job.stage)
-    if index == 0:
+    previous = spec.previous_stage(job.stage)
+    if previous is None:
         return None
-    previous = spec.stages[index - 1]
     run_dir = stage_run_dir(job.contextualizer_run or job.out, spec, previous, agent)
     ckpt = latest_checkpoint(run_dir)
     if ckpt is None:
