@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import subprocess
 from pathlib import Path
+from typing import Any
 
 PROGRAM = "clsdp"
 """The command-line program, as recorded command lines spell it."""
@@ -16,3 +19,8 @@ def git_commit() -> str:
                               cwd=Path(__file__).parent).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def args_config(args: Any) -> dict[str, Any]:
+    """A command's args dataclass as JSON-ready data (paths as strings), recorded beside its results."""
+    return json.loads(json.dumps(dataclasses.asdict(args), default=str))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import shlex
 import sys
@@ -10,15 +9,13 @@ from pathlib import Path
 from typing import Any
 
 from clsdp.atomic import atomic_write
-from clsdp.provenance import PROGRAM, git_commit
+from clsdp.provenance import PROGRAM, args_config, git_commit
 
 
 def provenance(args: Any) -> dict[str, Any]:
     """{"command", "config", "commit"} of an analysis run from its args dataclass."""
-    config = {k: (str(v) if isinstance(v, Path) else [str(x) if isinstance(x, Path) else x for x in v]
-                  if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(args).items()}
     return {"command": shlex.join([PROGRAM, *sys.argv[1:]]) if Path(sys.argv[0]).name == PROGRAM else None,
-            "config": config, "commit": git_commit()}
+            "config": args_config(args), "commit": git_commit()}
 
 
 def write_json(path: Path, schema: str, payload: dict[str, Any], args: Any) -> Path:

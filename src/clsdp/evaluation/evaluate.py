@@ -23,7 +23,7 @@ from clsdp.envs.registry import task_spec
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.evaluation.rollout import RolloutSettings, evaluate
 from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, get_method
-from clsdp.provenance import git_commit
+from clsdp.provenance import args_config, git_commit
 from clsdp.runs.team import TeamLoader, check_camera
 from clsdp.seeds import check_demo_seeds, eval_seeds
 
@@ -84,7 +84,7 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     check_camera(args.checkpoint, method, spec.num_agents, (args.camera_height, args.camera_width))
     info = loader.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
     episodes = evaluate(settings, seeds, args.workers)
-    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(args).items()}
+    config = args_config(args)
     results = EvalResults(
         task=spec.name, num_agents=spec.num_agents, method=method.name, method_label=method.label,
         preset=info["preset"], encoder=info["encoder"], checkpoint=str(args.checkpoint), config=config,
