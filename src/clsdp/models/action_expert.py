@@ -59,7 +59,7 @@ def diffusion_loss(
 ) -> torch.Tensor:
     """Noise a normalized chunk (B, T, D) at random steps k and regress eps (or x0): masked MSE scalar.
 
-    Shared by the decentralized action-expert and the centralized DP / DP3 baselines (DP3 trains
+    Shared by the decentralized action-expert and `FiLMDiffusionPolicy` (DP, DP3, GauDP-lite; DP3 trains
     with its DDIM scheduler: `add_noise` is the same forward process for DDPM and DDIM).
     """
     noise = torch.randn_like(actions)

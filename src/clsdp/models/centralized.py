@@ -29,9 +29,9 @@ import torch
 from torch import nn
 
 from clsdp.config.models import ActionExpertConfig
-from clsdp.constants import ACTION, ACTION_IS_PAD, OBS_IMAGE, OBS_STATE
-from clsdp.models.action_expert import diffusion_loss, make_noise_scheduler, reverse_diffusion
+from clsdp.constants import ACTION, OBS_IMAGE, OBS_STATE
 from clsdp.models.encoders import ImageFeatureEncoder
+from clsdp.models.film_diffusion import FiLMDiffusionPolicy
 from clsdp.models.unet import ConditionalUnet1D
 from clsdp.normalizer import Normalizer
 
@@ -59,26 +59,19 @@ def joint_global_cond_dim(cfg: ActionExpertConfig) -> int:
     return cfg.dims.num_agents * cfg.global_cond_dim
 
 
-class CentralizedDP(nn.Module):
-    """eps-prediction diffusion over the normalized joint action chunk; `forward(batch) -> (loss, metrics)`."""
+class CentralizedDP(FiLMDiffusionPolicy):
+    """eps-prediction diffusion over the normalized joint action chunk (B, H, N * d_a)."""
 
     def __init__(self, cfg: ActionExpertConfig, normalizer: Normalizer) -> None:
-        super().__init__()
         if cfg.use_latent:
             raise ValueError("the centralized DP has no latent: build it from a config with use_latent=False")
-        widths = normalizer.dims()
-        if widths.get(ACTION) != joint_normalizer_dims(cfg)[ACTION]:
-            raise ValueError(f"the normalizer's action width {widths.get(ACTION)} is not N * d_a = "
-                             f"{joint_normalizer_dims(cfg)[ACTION]}: use the joint normalizer (normalizer/joint)")
-        self.config = cfg
-        self.normalizer = normalizer
         n = cfg.dims.num_agents
+        super().__init__(normalizer, cfg.diffusion, cfg.dims.horizon, joint_normalizer_dims(cfg)[ACTION])
+        self.config = cfg
         self.image_encoders = nn.ModuleList(
             ImageFeatureEncoder(cfg.image_encoder, cfg.image_feature_dim, cfg.image_head) for _ in range(n)
         )
-        self.joint_action_dim = n * cfg.dims.action_dim
-        self.unet = ConditionalUnet1D(cfg.unet, self.joint_action_dim, joint_global_cond_dim(cfg), None)
-        self.noise_scheduler = make_noise_scheduler(cfg.diffusion, "ddpm")
+        self.unet = ConditionalUnet1D(cfg.unet, self.action_width, joint_global_cond_dim(cfg), None)
 
     def global_condition(self, batch: dict) -> torch.Tensor:
         """OBS_IMAGE (B, N, L, 3, h, w), OBS_STATE (B, N, L, d_s) -> (B, N * L * (F + d_s))."""
@@ -91,29 +84,3 @@ class CentralizedDP(nn.Module):
         )  # (B, N, L, F)
         state = self.normalizer.normalize(OBS_STATE, batch[OBS_STATE])  # (B, N, L, d_s)
         return torch.cat([feats, state], dim=-1).flatten(1)  # (B, N * L * (F + d_s))
-
-    def compute_loss(self, batch: dict) -> torch.Tensor:
-        """Masked MSE between predicted and true noise. ACTION (B, H, N * d_a), ACTION_IS_PAD (B, H)."""
-        actions = self.normalizer.normalize(ACTION, batch[ACTION])  # (B, H, N * d_a)
-        cond = self.global_condition(batch)
-        return diffusion_loss(self.unet, self.noise_scheduler, self.config.diffusion, actions, cond, None,
-                              batch[ACTION_IS_PAD])
-
-    def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
-        loss = self.compute_loss(batch)
-        return loss, {"diffusion": loss.item(), "loss": loss.item()}
-
-    def generate_actions(
-        self,
-        batch: dict,
-        generator: torch.Generator | None = None,
-        noise: torch.Tensor | None = None,
-        sampler: str | None = None,
-        num_inference_steps: int | None = None,
-    ) -> torch.Tensor:
-        """Agent-major observation batch -> unnormalized joint action chunk (B, H, N * d_a)."""
-        cond = self.global_condition(batch)
-        shape = (cond.shape[0], self.config.dims.horizon, self.joint_action_dim)
-        x = reverse_diffusion(self.unet, self.config.diffusion, cond, None, shape, generator, noise, sampler,
-                              num_inference_steps)
-        return self.normalizer.unnormalize(ACTION, x)

@@ -30,8 +30,8 @@ from torch import nn
 
 from clsdp.config.dims import TaskDims
 from clsdp.config.models import DP3Config
-from clsdp.constants import ACTION, ACTION_IS_PAD, OBS_GLOBAL_POINT_CLOUD, OBS_STATE
-from clsdp.models.action_expert import diffusion_loss, make_noise_scheduler, reverse_diffusion
+from clsdp.constants import OBS_GLOBAL_POINT_CLOUD, OBS_STATE
+from clsdp.models.film_diffusion import FiLMDiffusionPolicy
 from clsdp.models.point_encoder import PointNetEncoder
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.models.unet import ConditionalUnet1D
@@ -57,26 +57,20 @@ def state_mlp(in_dim: int, widths: tuple[int, ...]) -> nn.Sequential:
     return nn.Sequential(*layers[:-1])
 
 
-class DP3(nn.Module):
-    """x0-prediction diffusion over the normalized joint action chunk; `forward(batch) -> (loss, metrics)`."""
+class DP3(FiLMDiffusionPolicy):
+    """x0-prediction diffusion over the normalized joint action chunk (B, H, N * d_a)."""
 
     def __init__(self, cfg: DP3Config, dims: TaskDims, normalizer: Normalizer) -> None:
-        super().__init__()
         levels = len(cfg.unet.down_dims) - 1
         if dims.horizon % 2**levels:
             raise ValueError(f"horizon={dims.horizon} must be divisible by 2**{levels} (U-Net down-samplings)")
-        self.joint_action_dim = dims.num_agents * dims.action_dim
-        width = normalizer.dims().get(ACTION)
-        if width != self.joint_action_dim:
-            raise ValueError(f"the normalizer's action width {width} is not N * d_a = {self.joint_action_dim}: "
-                             "use the joint normalizer (normalizer/joint)")
+        super().__init__(normalizer, cfg.diffusion, dims.horizon, dims.num_agents * dims.action_dim,
+                         train_sampler="ddim")
         self.config = cfg
         self.dims = dims
-        self.normalizer = normalizer
         self.point_encoder = PointNetEncoder(cfg.point_channels, cfg.point_feature_dim, cfg.point_hidden)
         self.state_mlp = state_mlp(dims.num_agents * dims.state_dim, cfg.state_mlp)
-        self.unet = ConditionalUnet1D(cfg.unet, self.joint_action_dim, dims.history * cfg.frame_feature_dim, None)
-        self.noise_scheduler = make_noise_scheduler(cfg.diffusion, "ddim")
+        self.unet = ConditionalUnet1D(cfg.unet, self.action_width, dims.history * cfg.frame_feature_dim, None)
 
     def global_condition(self, batch: dict) -> torch.Tensor:
         """OBS_GLOBAL_POINT_CLOUD (B, L, P, 6), OBS_STATE (B, N, L, d_s) -> (B, L * (F_pts + F_state))."""
@@ -88,31 +82,6 @@ class DP3(nn.Module):
         state = self.normalizer.normalize(OBS_STATE, state).transpose(1, 2).flatten(2)  # (B, L, N * d_s)
         point_feats = self.point_encoder(points.flatten(0, 1)).view(b, steps, -1)  # (B, L, F_pts)
         return torch.cat([point_feats, self.state_mlp(state)], dim=-1).flatten(1)  # (B, L * (F_pts + F_state))
-
-    def compute_loss(self, batch: dict) -> torch.Tensor:
-        """Masked MSE of the predicted clean chunk. ACTION (B, H, N * d_a), ACTION_IS_PAD (B, H)."""
-        actions = self.normalizer.normalize(ACTION, batch[ACTION])  # (B, H, N * d_a)
-        return diffusion_loss(self.unet, self.noise_scheduler, self.config.diffusion, actions,
-                              self.global_condition(batch), None, batch[ACTION_IS_PAD])
-
-    def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
-        loss = self.compute_loss(batch)
-        return loss, {"diffusion": loss.item(), "loss": loss.item()}
-
-    def generate_actions(
-        self,
-        batch: dict,
-        generator: torch.Generator | None = None,
-        noise: torch.Tensor | None = None,
-        sampler: str | None = None,
-        num_inference_steps: int | None = None,
-    ) -> torch.Tensor:
-        """Observation batch -> unnormalized joint action chunk (B, H, N * d_a)."""
-        cond = self.global_condition(batch)
-        shape = (cond.shape[0], self.dims.horizon, self.joint_action_dim)
-        x = reverse_diffusion(self.unet, self.config.diffusion, cond, None, shape, generator, noise, sampler,
-                              num_inference_steps)
-        return self.normalizer.unnormalize(ACTION, x)
 
 
 class DP3Policy(ChunkedPolicy):

@@ -38,7 +38,7 @@ At deployment `GauDPLitePolicy` stacks per-step views (B, N, ...) to time-major 
 from __future__ import annotations
 
 import dataclasses
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 
 import torch
 from torch import nn
@@ -46,8 +46,6 @@ from torch.nn import functional as F
 
 from clsdp.config.models import ActionExpertConfig, GauDPLiteConfig
 from clsdp.constants import (
-    ACTION,
-    ACTION_IS_PAD,
     AGENT_ID,
     OBS_CAMERA_INTRINSIC,
     OBS_CAMERA_POSE,
@@ -55,8 +53,8 @@ from clsdp.constants import (
     OBS_IMAGE,
     OBS_STATE,
 )
-from clsdp.models.action_expert import diffusion_loss, make_noise_scheduler, reverse_diffusion
 from clsdp.models.encoders import ResNet18GN, SpatialSoftmax, random_shift
+from clsdp.models.film_diffusion import FiLMDiffusionPolicy
 from clsdp.models.gaussian_splat import Gaussians, scale_intrinsics, splat, unproject
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.models.unet import ConditionalUnet1D
@@ -152,7 +150,7 @@ class FusionHead(nn.Module):
         return self.mlp(self.pool(self.fuse(torch.cat([local, self.embed(splatted)], dim=1))).flatten(1))
 
 
-class GauDPLite(nn.Module, ABC):
+class GauDPLite(FiLMDiffusionPolicy):
     """The shared body of both variants; a subclass says which agents' views are fused (`targets`).
 
     `num_targets` fused views per sample (N for Global, 1 for Local), each with its own fusion head.
@@ -161,19 +159,14 @@ class GauDPLite(nn.Module, ABC):
 
     def __init__(self, expert: ActionExpertConfig, cfg: GauDPLiteConfig, normalizer: Normalizer,
                  action_dim: int, num_targets: int) -> None:
-        super().__init__()
         if expert.use_latent:
             raise ValueError("GauDP-lite has no latent: build it from a config with use_latent=False")
-        widths = normalizer.dims()
-        if widths.get(ACTION) != action_dim:
-            raise ValueError(f"the normalizer's action width {widths.get(ACTION)} is not the policy's {action_dim}")
-        self.config, self.gaussian_config, self.normalizer = expert, cfg, normalizer
-        self.action_dim = action_dim
+        super().__init__(normalizer, expert.diffusion, expert.dims.horizon, action_dim)
+        self.config, self.gaussian_config = expert, cfg
         self.view_encoder = GaussianViewEncoder(expert, cfg)
         self.fusion = nn.ModuleList(FusionHead(expert, cfg, expert.image_feature_dim) for _ in range(num_targets))
         cond_dim = num_targets * expert.dims.history * (expert.image_feature_dim + expert.dims.state_dim)
         self.unet = ConditionalUnet1D(expert.unet, action_dim, cond_dim, None)
-        self.noise_scheduler = make_noise_scheduler(expert.diffusion, "ddpm")
 
     @abstractmethod
     def targets(self, batch: dict) -> torch.Tensor:
@@ -216,25 +209,6 @@ class GauDPLite(nn.Module, ABC):
         rows = torch.arange(targets.shape[0], device=targets.device)[:, None]
         state = self.normalizer.normalize(OBS_STATE, batch[OBS_STATE])[rows, targets]  # (B, T, L, d_s)
         return torch.cat([self.fused_features(batch, targets), state], dim=-1).flatten(1)
-
-    def compute_loss(self, batch: dict) -> torch.Tensor:
-        """Masked diffusion loss. ACTION (B, H, action_dim), ACTION_IS_PAD (B, H)."""
-        actions = self.normalizer.normalize(ACTION, batch[ACTION])
-        return diffusion_loss(self.unet, self.noise_scheduler, self.config.diffusion, actions,
-                              self.global_condition(batch), None, batch[ACTION_IS_PAD])
-
-    def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
-        loss = self.compute_loss(batch)
-        return loss, {"diffusion": loss.item(), "loss": loss.item()}
-
-    def generate_actions(self, batch: dict, generator: torch.Generator | None = None, noise: torch.Tensor | None = None,
-                         sampler: str | None = None, num_inference_steps: int | None = None) -> torch.Tensor:
-        """Canonical observation batch -> unnormalized action chunk (B, H, action_dim)."""
-        cond = self.global_condition(batch)
-        shape = (cond.shape[0], self.config.dims.horizon, self.action_dim)
-        x = reverse_diffusion(self.unet, self.config.diffusion, cond, None, shape, generator, noise, sampler,
-                              num_inference_steps)
-        return self.normalizer.unnormalize(ACTION, x)
 
 
 class GlobalGauDPLite(GauDPLite):

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The other baselines (DP3, Dense Policy, GauDP-lite) on LiftBarrier, beside the learning issue's
+# comparison (scripts/liftbarrier_cpu.sh): the same 100 demos (copied from its output folder when it
+# is there; otherwise recorded again from the same seeds), the same cpu recipe, the same 100 held-out
+# evaluation seeds. Each method is one `clsdp benchmark --config cpu --tasks LiftBarrier` cell
+# (resumable; its results file lands in docs/results/benchmark_cpu/), then its open-loop error on
+# 10 training and 10 validation episodes, then one report over both folders' LiftBarrier files:
+# docs/results/liftbarrier_all_report.{md,json,png}.
+#
+# METHODS="dense_2d dp3_xyz" bash scripts/liftbarrier_baselines.sh runs only those, in that order.
+# Hours per method on a 2-core CPU: `clsdp benchmark --config cpu --tasks LiftBarrier --plan`.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+CLSDP=${CLSDP:-.venv/bin/clsdp}
+OUT=outputs/benchmark_cpu
+RESULTS=docs/results/benchmark_cpu
+METHODS=${METHODS:-"gaudp_lite_global dense_2d dp3_xyz gaudp_lite_local dense_3d dp3_xyzrgb"}
+export OMP_NUM_THREADS=1
+
+if [ -f outputs/liftbarrier_cpu/demos/LiftBarrier/manifest.json ] && [ ! -e "$OUT/demos/LiftBarrier" ]; then
+  mkdir -p "$OUT/demos" && cp -r outputs/liftbarrier_cpu/demos/LiftBarrier "$OUT/demos/"
+fi
+
+for method in $METHODS; do
+  $CLSDP benchmark --config cpu --tasks LiftBarrier --methods "$method"
+  $CLSDP diagnose open-loop --checkpoint "$OUT/runs/LiftBarrier/$method" --dataset "$OUT/data/LiftBarrier.zarr" \
+    --samplers default ddpm --episodes 10 --out "$RESULTS/open_loop/LiftBarrier/$method" 2>&1 | tail -4
+done
+
+$CLSDP report --results docs/results/liftbarrier_cpu $RESULTS/LiftBarrier_*.json --out docs/results/liftbarrier_all_report
