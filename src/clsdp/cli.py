@@ -59,6 +59,8 @@ COMMANDS: dict[str, Command] = {
                              "Per-agent ms per action chunk, CLS-DP vs centralized DP, N = 2..8."),
     "bench demos": Command("clsdp.bench.commands:demos_command",
                            "Expert demos per minute (rendered and recorded) with 1 and 2 workers."),
+    "bench step-costs": Command("clsdp.bench.commands:step_costs_command",
+                                "Each method's training step over its baseline's, side by side (benchmarks/step_costs.json)."),
     "benchmark": Command("clsdp.benchmark.commands:benchmark_command",
                          "The resumable six-task benchmark (demos, data, training, evaluation, report); --plan shows it."),
     "info": Command("clsdp.commands:info_command", "Parameter counts per module of every method for each preset."),

@@ -1,15 +1,17 @@
-"""`clsdp bench env | train | latency | demos`: thin tyro layers over the benchmark functions."""
+"""`clsdp bench env | train | latency | demos | step-costs`: thin tyro layers over the benchmark functions."""
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import tyro
 from rich.console import Console
 from rich.table import Table
 
 from clsdp.config import PresetName
+from clsdp.methods import STEP_COST_BASELINES
 
 
 def env_command(argv: list[str]) -> None:
@@ -98,3 +100,51 @@ def demos_command(argv: list[str]) -> None:
         table.add_row(str(workers), f"{rate:.1f}")
     Console().print(table)
     print(json.dumps(result))
+
+
+@dataclass
+class StepCostsArgs:
+    """Each method's training step time over its cost-model baseline's, measured side by side."""
+
+    methods: tuple[str, ...] = ("all",)
+    """Methods to time (`all`: every one whose policy stage trains from scratch, diagnostics left out)."""
+    centralized_baseline: str = STEP_COST_BASELINES[True]
+    """The method `clsdp.benchmark.cost` calibrates a centralized method's step on."""
+    per_agent_baseline: str = STEP_COST_BASELINES[False]
+    """The method it calibrates a per-agent method's step on."""
+    preset: PresetName = "cpu"
+    num_agents: int = 2
+    rounds: int = 5
+    steps: int = 4
+    """Timed steps per method per round (their median is the round's figure)."""
+    warmup: int = 2
+    num_threads: int = 1
+    out: Path | None = None
+    """Write the ratios here (e.g. benchmarks/step_costs.json, what `clsdp benchmark --plan` reads)."""
+
+
+def step_costs_command(argv: list[str]) -> None:
+    """Each method's training step over its baseline's, side by side (benchmarks/step_costs.json)."""
+    from clsdp.bench.step_costs import measure_step_costs, write_step_costs
+    from clsdp.methods import METHODS
+
+    args = tyro.cli(StepCostsArgs, args=argv, prog="clsdp bench step-costs")
+    unknown = [m for m in (*args.methods, args.centralized_baseline, args.per_agent_baseline)
+               if m != "all" and m not in METHODS]
+    if unknown:
+        raise SystemExit(f"clsdp bench step-costs: unknown method {unknown[0]!r}; choose from {', '.join(METHODS)}")
+    try:
+        result = measure_step_costs(tuple(args.methods), args.centralized_baseline, args.per_agent_baseline,
+                                    args.preset, args.num_agents, args.rounds, args.steps, args.warmup,
+                                    num_threads=args.num_threads)
+    except ValueError as error:
+        raise SystemExit(f"clsdp bench step-costs: {error}") from None
+    table = Table(title=f"training step over its baseline's, {args.preset} preset, median of {args.rounds} rounds")
+    table.add_column("method")
+    table.add_column("ratio", justify="right")
+    for name, ratio in result["train_step_ratio"].items():
+        table.add_row(name, f"{ratio:.2f}x")
+    Console().print(table)
+    if args.out is not None:
+        write_step_costs(result, args.out)
+        print(f"wrote {args.out}")

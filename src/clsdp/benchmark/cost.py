@@ -22,33 +22,18 @@ core each); the joint policy by its steps x agents; an evaluation by episodes x 
 (LiftBarrier's mix of short successes and full-length failures is inside the constant).
 
 The depth re-render and the other methods' training steps are scaled from those constants by
-ratios measured on 2026-12-15 on the same 2-core CPU, while a benchmark ran beside them (load
-3-7), so only ratios of runs made side by side are used:
+ratios of runs made side by side on the same CPU:
 
     depth      `clsdp demos depth` on 2 LiftBarrier demos recorded with `clsdp demos --task LiftBarrier
-               --num 2 --camera-height 128 --camera-width 128` (1 worker each): the second file took
-               6.54 s to re-render, 7.47 s to record (109 steps each), so re-rendering costs 0.88x
-               recording per step; the first file of a run also starts the env, ~26 s per worker
-    training   `clsdp train action-expert --method M --synthetic --steps N --eval-every 0` (cpu preset,
-               one thread, `--agent 0` for a per-agent method): the seconds at N = 30 (rounds 1, 2)
-               or 40 (rounds 3, 4) minus those at N = 10, per step; wall-clock (the run's `seconds`) in
-               rounds 1-4, CPU time (user + sys) in round 4. Each ratio is to the same round's
-               baseline: DP for a centralized method (it scales `joint_step_agent`), w/o CLS for a
-               per-agent one (it scales `stage2_step`); the model takes the median of the five
-               (benchmarks/step_costs.json):
-
-               baseline s / step    wall 1-4                    CPU 4
-               DP                   0.384 0.288 0.391 0.324     0.288
-               w/o CLS              0.282 0.182 0.189 0.254     0.176
-
-               ratio                wall 1-4                    CPU 4    median
-               LargeDP              2.14 1.49 2.74 1.88         1.60     1.88
-               Dense2D              0.82 0.61 1.49 1.59         1.06     1.06
-               Dense3D              1.83 2.03 1.82 2.76         1.87     1.87
-               DP3 (xyz)            2.00 1.95 2.10 2.42         1.87     2.00
-               DP3 (xyz+rgb)        4.83 5.31 4.39 4.05         4.82     4.82
-               GauDP-lite global    0.68 1.42 1.23 1.21         1.34     1.23
-               GauDP-lite local     1.21 1.60 1.99 1.58         2.23     1.60   (to w/o CLS)
+               --num 2 --camera-height 128 --camera-width 128` (1 worker each, 2026-12-15, while a
+               benchmark ran beside them): the second file took 6.54 s to re-render, 7.47 s to record
+               (109 steps each), so re-rendering costs 0.88x recording per step; the first file of a
+               run also starts the env, ~26 s per worker
+    training   benchmarks/step_costs.json, written by `clsdp bench step-costs --out
+               benchmarks/step_costs.json` (`clsdp.bench.step_costs`; the file records the date and
+               every round's seconds): each method's step over its baseline's, DP for a centralized
+               method (it scales `joint_step_agent`), w/o CLS for a per-agent one (it scales
+               `stage2_step`)
 
 What the model does not know: other camera or image sizes, other machines, a different success
 rate, reading the real store (zarr images, 512-point clouds) rather than synthetic batches, and
@@ -75,7 +60,7 @@ DEPTH_VS_DEMOS = 0.88
 """A depth re-render step's seconds over a recorded one's (6.54 s / 7.47 s, 109 steps, 2026-12-15)."""
 STEP_COSTS = CONFIG_DIR / STEP_COSTS_FILE
 """benchmarks/step_costs.json: method -> its training step over its baseline's (DP when centralized,
-w/o CLS when per agent), measured as the module docstring says. A file rather than a table here, so
+w/o CLS when per agent), written by `clsdp bench step-costs`. A file rather than a table here, so
 that no module but a method's own spells its name."""
 STEP_COSTS_SCHEMA = "clsdp.benchmark.step_costs/1"
 

@@ -25,6 +25,9 @@ _SPECS: tuple[MethodSpec, ...] = (CLSDP(), WithoutCLS(), DP(), LargeDP(), StateD
 """Registration order is the order of every table and listing."""
 METHODS: dict[str, MethodSpec] = {spec.name: spec for spec in _SPECS}
 DEFAULT_METHOD: str = _SPECS[0].name
+STEP_COST_BASELINES: dict[bool, str] = {True: DP.name, False: WithoutCLS.name}
+"""Centralized? -> the method whose measured training step the benchmark's cost model scales for a
+method of that kind (`clsdp.benchmark.cost`; `clsdp bench step-costs` measures the ratios)."""
 MethodName = Literal[tuple(METHODS)]  # type: ignore[valid-type]  # the CLI's choices, from the registry
 StageName = Literal[tuple(dict.fromkeys(stage for spec in _SPECS for stage in spec.stages))]  # type: ignore[valid-type]
 

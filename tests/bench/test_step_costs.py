@@ -1,0 +1,44 @@
+"""`clsdp bench step-costs`: ratios to the right baseline, a file the benchmark's cost model reads back,
+clear refusals."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from clsdp.bench.step_costs import SCHEMA, measure_step_costs, timeable, write_step_costs
+from clsdp.benchmark.cost import train_step_ratios
+from clsdp.config import ExperimentConfig
+from clsdp.methods import METHODS, get_method
+
+
+def test_ratios_are_to_each_methods_own_baseline_and_the_cost_model_reads_them(
+        tiny_cfg: ExperimentConfig, tmp_path: Path) -> None:
+    out = measure_step_costs(("dense_2d", "gaudp_lite_local"), "dp", "wo_cls", rounds=2, steps=1, warmup=0,
+                             samples=8, config=tiny_cfg)
+    assert out["schema"] == SCHEMA
+    seconds = out["measured"]["seconds_per_step"]
+    assert set(seconds) == {"dp", "wo_cls", "dense_2d", "gaudp_lite_local"}
+    assert all(len(v) == 2 and min(v) > 0 for v in seconds.values())
+    assert set(out["train_step_ratio"]) == {"dense_2d", "gaudp_lite_local"}  # baselines are not listed
+    per_round = sorted(s / b for s, b in zip(seconds["gaudp_lite_local"], seconds["wo_cls"], strict=True))
+    assert out["train_step_ratio"]["gaudp_lite_local"] == pytest.approx(sum(per_round) / 2, abs=0.01)
+    path = tmp_path / "step_costs.json"
+    write_step_costs(out, path)
+    assert train_step_ratios.__wrapped__(path) == out["train_step_ratio"]
+
+
+def test_all_times_every_method_trained_from_scratch_and_refuses_the_others(tiny_cfg: ExperimentConfig) -> None:
+    assert not timeable(get_method("clsdp"))  # its action-expert is built from a trained contextualizer
+    assert not timeable(get_method("state_dp"))  # a diagnostic
+    assert {"dp", "large_dp", "dense_3d", "dp3_xyzrgb", "gaudp_lite_global"} <= {
+        m for m in METHODS if timeable(get_method(m))}
+    with pytest.raises(ValueError, match="'clsdp' cannot be timed alone"):
+        measure_step_costs(("clsdp",), "dp", "wo_cls", rounds=1, steps=1, warmup=0, config=tiny_cfg)
+
+
+def test_the_command_names_an_unknown_method() -> None:
+    run = subprocess.run([sys.executable, "-m", "clsdp.cli", "bench", "step-costs", "--methods", "dp4"],
+                         capture_output=True, text=True)
+    assert run.returncode != 0 and "unknown method 'dp4'" in run.stderr and "Traceback" not in run.stderr
