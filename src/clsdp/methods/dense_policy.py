@@ -90,7 +90,7 @@ class Dense2D(DensePolicyMethod):
 
 class Dense3D(DensePolicyMethod):
     name = "dense_3d"
-    label = "3D Dense Policy"
+    label = "3D Dense Policy (DP3 point encoder)"
     observation_keys = DENSE_3D_OBS_KEYS
     model_class = DensePolicy3D
 
