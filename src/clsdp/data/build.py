@@ -30,7 +30,6 @@ from pathlib import Path
 
 import numpy as np
 import zarr
-from tqdm import tqdm
 
 from clsdp.constants import ACTION, ACTION_DIM, OBS_STATE, PRIV_FUTURE_STATES, PRIV_OBJECT_POSE, QPOS_DIM, agent_uid
 from clsdp.data import store as layout
@@ -40,6 +39,7 @@ from clsdp.data.demo_files import (
     DemoEpisode,
     DemoFileError,
     DemoFileInfo,
+    episode_rows,
     find_demo_files,
     inspect_demo_file,
     read_episodes,
@@ -199,28 +199,19 @@ def _write_arrays(root: zarr.Group, cfg: BuildConfig, episodes: Sequence[DemoEpi
     with read_episodes(episodes[0].h5_path) as reader:
         names = reader.object_names(episodes[0])
     poses = np.empty((total, 7 * len(names)), np.float32)
-    offset = 0
-    by_file: dict[Path, list[DemoEpisode]] = {}
-    for e in episodes:
-        by_file.setdefault(e.h5_path, []).append(e)
-    with tqdm(total=len(episodes), desc="episodes", unit="ep") as bar:
-        for h5_path, file_episodes in by_file.items():
-            with read_episodes(h5_path) as reader:
-                for e in file_episodes:
-                    rows = slice(offset, offset + e.num_steps)
-                    if names and reader.object_names(e) != names:
-                        raise BuildError(f"{h5_path}: episode {e.episode_id} records objects {reader.object_names(e)}, "
-                                         f"not {names} like the first episode")
-                    poses[rows] = reader.object_poses(e, names)
-                    for i in range(num_agents):
-                        qpos[rows, i] = reader.qpos(e, i)
-                        action[rows, i] = reader.actions(e, i)
-                        lo = offset
-                        for frames in reader.rgb_chunks(e, i, cfg.chunk_frames):  # (n, H, W, 3)
-                            rgb[i][lo : lo + len(frames)] = resize_frames(frames, size).transpose(0, 3, 1, 2)
-                            lo += len(frames)
-                    offset += e.num_steps
-                    bar.update()
+    for reader, e, offset in episode_rows(episodes, "episodes"):
+        rows = slice(offset, offset + e.num_steps)
+        if names and reader.object_names(e) != names:
+            raise BuildError(f"{e.h5_path}: episode {e.episode_id} records objects {reader.object_names(e)}, "
+                             f"not {names} like the first episode")
+        poses[rows] = reader.object_poses(e, names)
+        for i in range(num_agents):
+            qpos[rows, i] = reader.qpos(e, i)
+            action[rows, i] = reader.actions(e, i)
+            lo = offset
+            for frames in reader.rgb_chunks(e, i, cfg.chunk_frames):  # (n, H, W, 3)
+                rgb[i][lo : lo + len(frames)] = resize_frames(frames, size).transpose(0, 3, 1, 2)
+                lo += len(frames)
     root.create_dataset(layout.QPOS_KEY, data=qpos, chunks=(min(total, 4096), num_agents, QPOS_DIM))
     root.create_dataset(layout.ACTION_KEY, data=action, chunks=(min(total, 4096), num_agents, ACTION_DIM))
     if names:

@@ -12,15 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import zarr
-from tqdm import tqdm
 
 from clsdp.constants import POINT_CLOUD_POINTS
 from clsdp.data import store as layout
-from clsdp.data.demo_files import DemoEpisode, DemoFileError, DemoFileInfo, EpisodeReader, read_episodes
+from clsdp.data.demo_files import DemoEpisode, DemoFileError, DemoFileInfo, EpisodeReader, episode_rows
 from clsdp.geometry import agent_clouds, global_cloud, resize_depth, scale_intrinsic
 
 DEPTH_REPLAY_HINT = "add it with `clsdp demos depth --demos <demos> --out <new folder>` and build from that folder"
@@ -96,16 +94,7 @@ def write_geometry(root: zarr.Group, episodes: Sequence[DemoEpisode], num_agents
         intrinsic=np.empty((total, num_agents, 3, 3), np.float32),
         pose=np.empty((total, num_agents, 4, 4), np.float32),
     )
-    offset = 0
-    by_file: dict[Path, list[DemoEpisode]] = {}
-    for e in episodes:
-        by_file.setdefault(e.h5_path, []).append(e)
-    with tqdm(total=len(episodes), desc="geometry", unit="ep") as bar:
-        for h5_path, file_episodes in by_file.items():
-            with read_episodes(h5_path) as reader:
-                for e in file_episodes:
-                    _write_episode(reader, e, out, offset, size, chunk, geometry)
-                    offset += e.num_steps
-                    bar.update()
+    for reader, e, offset in episode_rows(episodes, "geometry"):
+        _write_episode(reader, e, out, offset, size, chunk, geometry)
     root.create_dataset(layout.CAMERA_INTRINSIC_KEY, data=out.intrinsic, chunks=(min(total, 4096), num_agents, 3, 3))
     root.create_dataset(layout.CAMERA_POSE_KEY, data=out.pose, chunks=(min(total, 4096), num_agents, 4, 4))

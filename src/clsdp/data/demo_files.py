@@ -46,6 +46,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+from tqdm import tqdm
 
 from clsdp.constants import ACTION_DIM, QPOS_DIM, agent_camera, agent_uid
 from clsdp.geometry import SENSOR_DEPTH_SCALE, camera_from_sensor
@@ -364,3 +365,23 @@ def read_episodes(h5_path: Path) -> Iterator[EpisodeReader]:
     """Context manager giving an `EpisodeReader` over a file checked by `inspect_demo_file`."""
     with open_h5(h5_path) as f:
         yield EpisodeReader(f)
+
+
+def episode_rows(episodes: Sequence[DemoEpisode], desc: str) -> Iterator[tuple[EpisodeReader, DemoEpisode, int]]:
+    """Every episode with a reader of its file and its first row in a store of their ΣT frames.
+
+    Episodes are read file by file (each file opened once, episodes of one file in their given
+    order), which is the row order of every array `clsdp data build` writes; a tqdm bar counts them.
+    """
+    by_file: dict[Path, list[DemoEpisode]] = {}
+    for e in episodes:
+        by_file.setdefault(e.h5_path, []).append(e)
+    offset = 0
+    with tqdm(total=len(episodes), desc=desc, unit="ep") as bar:
+        for h5_path, file_episodes in by_file.items():
+            with read_episodes(h5_path) as reader:
+                for e in file_episodes:
+                    yield reader, e, offset
+                    offset += e.num_steps
+                    bar.update()
+
