@@ -126,14 +126,9 @@ class StepCostsArgs:
 def step_costs_command(argv: list[str]) -> None:
     """Each method's training step over its baseline's, side by side (benchmarks/step_costs.json)."""
     from clsdp.bench.step_costs import measure_step_costs, write_step_costs
-    from clsdp.methods import METHODS
 
     args = tyro.cli(StepCostsArgs, args=argv, prog="clsdp bench step-costs")
-    unknown = [m for m in (*args.methods, args.centralized_baseline, args.per_agent_baseline)
-               if m != "all" and m not in METHODS]
-    if unknown:
-        raise SystemExit(f"clsdp bench step-costs: unknown method {unknown[0]!r}; choose from {', '.join(METHODS)}")
-    try:
+    try:  # an unknown method name is a ValueError of the registry, before anything is built
         result = measure_step_costs(tuple(args.methods), args.centralized_baseline, args.per_agent_baseline,
                                     args.preset, args.num_agents, args.rounds, args.steps, args.warmup,
                                     num_threads=args.num_threads)
