@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The other baselines (DP3, Dense Policy, GauDP-lite) on LiftBarrier, beside the learning issue's
+# The other baselines (DP3, Dense Policy, GauDP-lite) and LargeDP on LiftBarrier, beside the learning issue's
 # comparison (scripts/liftbarrier_cpu.sh): the same 100 demos (copied from its output folder when it
 # is there; otherwise recorded again from the same seeds), the same cpu recipe, the same 100 held-out
 # evaluation seeds. Each method is one `clsdp benchmark --config cpu --tasks LiftBarrier` cell
@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 CLSDP=${CLSDP:-.venv/bin/clsdp}
 OUT=outputs/benchmark_cpu
 RESULTS=docs/results/benchmark_cpu
-METHODS=${METHODS:-"gaudp_lite_global dense_2d dp3_xyz gaudp_lite_local dense_3d dp3_xyzrgb"}
+METHODS=${METHODS:-"gaudp_lite_global dense_2d dp3_xyz gaudp_lite_local dense_3d large_dp dp3_xyzrgb"}
 export OMP_NUM_THREADS=1
 
 if [ -f outputs/liftbarrier_cpu/demos/LiftBarrier/manifest.json ] && [ ! -e "$OUT/demos/LiftBarrier" ]; then
