@@ -176,11 +176,14 @@ def test_bad_input_gives_one_error_line(tmp_path: Path) -> None:
 
 
 def test_the_cost_model_is_the_liftbarrier_timelines() -> None:
-    """The constants are the first run of docs/results/liftbarrier_cpu/timeline.txt, divided as cost.py says."""
-    lines = (REPO / "docs" / "results" / "liftbarrier_cpu" / "timeline.txt").read_text().splitlines()[:10]
+    """The constants are docs/results/liftbarrier_cpu/timeline.txt's first run (stage 1: its second,
+    the joint-attention prior's), divided as cost.py says."""
+    lines = (REPO / "docs" / "results" / "liftbarrier_cpu" / "timeline.txt").read_text().splitlines()
     stamps = [datetime.strptime(line.split()[0], "%Y-%m-%dT%H:%M:%SZ") for line in lines]
     took = [(b - a).total_seconds() for a, b in zip(stamps, stamps[1:], strict=False)]
-    demos, dataset, wo_train, wo_eval, s1, s2, cls_eval, joint, joint_eval = took
+    demos, dataset, wo_train, wo_eval, _, s2, cls_eval, joint, joint_eval = took[:9]
+    assert lines[13].endswith("CLS-DP: stage 1 (both agents)") and lines[14].endswith("CLS-DP: stage 2 (both agents)")
+    s1 = took[13]
     frames = 100 * 114.66 * 2
     model = CostModel()
     expected = {"demo_agent_step": demos / frames, "dataset_agent_frame": dataset / frames, "stage1_step": s1 / 2000,

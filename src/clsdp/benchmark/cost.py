@@ -7,12 +7,16 @@ images, the cpu preset, 2 workers; each duration is the gap to the next stamp):
     demos      340 s  for 100 demos x 114.66 expert steps (docs/expert_report.json) x 2 agents
     dataset     17 s  for the same 100 x 114.66 x 2 agent-frames
     w/o CLS   1269 s  stage 2, 8000 steps, both agents side by side (one process and core each)
-    CLS-DP     330 s  stage 1, 2000 steps (validation every 250), both agents side by side
-              1082 s  stage 2, 8000 steps, both agents side by side
+    CLS-DP    1082 s  stage 2, 8000 steps, both agents side by side
     DP        1151 s  the joint policy, 8000 steps, one process with two threads
     eval       446, 302, 531 s  (w/o CLS, CLS-DP, DP) for 100 episodes of horizon 500, 2 workers;
                these include the script's 10-episode open-loop diagnosis, which the benchmark
                does not run, so evaluation estimates are a little high
+
+and, from the file's second run (2026-12-15, after the prior's fusion became joint self-attention
+over [query; text; image], issue 11; the first run's 330 s is the older, cheaper prior's):
+
+    CLS-DP    1133 s  stage 1, 2000 steps (validation every 250), both agents side by side
 
 giving the per-unit costs below. A step's estimate multiplies them by its size: demos, their
 depth re-render and the dataset by demos x expert steps x agents (the expert's mean length from
@@ -90,8 +94,8 @@ class CostModel:
     """A demo step's depth re-render per agent (2 workers): `demo_agent_step` x `DEPTH_VS_DEMOS`."""
     depth_start: float = 26.0
     """Seconds for `clsdp demos depth` to start its envs (the workers start side by side)."""
-    stage1_step: float = 0.165
-    """One agent's stage-1 step on one core, validation included: 330 / 2000."""
+    stage1_step: float = 0.5665
+    """One agent's stage-1 step on one core, validation included: 1133 / 2000 (the joint-attention prior)."""
     stage2_step: float = 0.147
     """One agent's stage-2 step on one core: (1269 + 1082) / 2 / 8000."""
     joint_step_agent: float = 0.0719
