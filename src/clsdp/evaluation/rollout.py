@@ -6,8 +6,11 @@ is success at any step (RoboFactory's metric); an episode ends at the task's max
 or `hold_after_success` steps after the first success, and `success_at_end` is success at that
 last step. Every boolean condition the task's `evaluate()` reports (success, RoboFactory's
 `success_original`, sub-conditions such as grasped or lifted) is tracked: `first_steps` holds the
-first step at which each held, so a failed episode still says how far the team got. Diffusion noise comes from one generator per agent seeded by (seed, agent), and each
-worker runs one thread, so results depend only on the seeds, not on the worker count. Each
+first step at which each held, so a failed episode still says how far the team got. Each
+episode starts from a rebuilt scene (`reset_episode`: a reused PhysX scene remembers earlier
+episodes' contacts), diffusion noise comes from one generator per agent seeded by (seed, agent),
+and each worker runs one thread, so results depend only on the seeds, not on the worker count
+or on which episodes a worker ran before. Each
 worker builds its team first and renders depth only for a team that reads geometry keys.
 """
 
@@ -21,6 +24,7 @@ import gymnasium as gym
 import torch
 
 from clsdp.envs.base import camera_uids
+from clsdp.envs.episode import reset_episode
 from clsdp.envs.make import DEPTH_OBS_MODE
 from clsdp.envs.registry import task_spec
 from clsdp.envs.render_profile import RENDER_PROFILES
@@ -89,7 +93,7 @@ def agent_generators(seed: int, num_agents: int) -> list[torch.Generator]:
 
 def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResult:
     """One evaluation episode on an existing env and team."""
-    obs, _ = env.reset(seed=seed)
+    obs, _ = reset_episode(env, seed)
     team.reset()
     generators = agent_generators(seed, team.num_agents)
     limit = settings.max_steps or task_spec(settings.task).max_episode_steps

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import torch
 
+from clsdp.envs.episode import reset_episode
 from clsdp.envs.registry import task_spec
 from clsdp.experts.executor import MultiArmExecutor, PlanningError
 
@@ -47,7 +48,7 @@ def run_expert(env: gym.Env, seed: int) -> ExpertResult:
     name = env.unwrapped.TASK_NAME
     solve = importlib.import_module(SOLUTION_MODULES[task_spec(name).name]).solve
     start = time.perf_counter()
-    env.reset(seed=seed)
+    reset_episode(env, seed)
     executor = MultiArmExecutor(env)
     failure = ""
     try:
