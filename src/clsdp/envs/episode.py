@@ -1,13 +1,13 @@
 """Start an episode on a reused env so that it depends on its seed alone.
 
 ManiSkill's `env.reset(seed=s)` on an env that has already run episodes restores every pose and
-velocity but keeps the PhysX scene, whose contact state carries over: on LiftBarrier, replaying
-demo 3's recorded actions after demo 5 ends 0.24 (largest state difference) away from the same
-replay in a fresh process, and differs from the first control step on (the barrier's contact with
-the table). A worker that runs whichever episodes the pool hands it would then give results that
-depend on that order. `reset(..., options={"reconfigure": True})` rebuilds the scene: the replay
-then equals the fresh process's exactly, for 0.23 s per reset instead of 0.04 (128 x 128 rgb,
-this CPU; the renderer's shaders stay compiled, so the ~7 s start is still paid once per env).
+velocity but keeps the PhysX scene, whose contact state carries over: on LiftBarrier, an episode
+run after an expert episode that grasped the barrier differs from the same episode in a fresh env
+(tests/envs/test_episode_reset.py fails without the rebuild). A worker that runs whichever
+episodes the pool hands it would then give results that depend on that order.
+`reset(..., options={"reconfigure": True})` rebuilds the scene, after which the episode equals
+the fresh env's exactly; the renderer's shaders stay compiled, so the ~7 s start is still paid
+once per env.
 """
 
 from __future__ import annotations
