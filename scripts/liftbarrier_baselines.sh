@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# The other baselines (DP3, Dense Policy, GauDP-lite) and LargeDP on LiftBarrier, beside the learning issue's
+# Every method on LiftBarrier as benchmark cells (the other baselines: DP3, Dense Policy, GauDP-lite;
+# LargeDP; and the main table's CLS-DP, w/o CLS and DP again), beside the learning issue's
 # comparison (scripts/liftbarrier_cpu.sh): the same 100 demos (copied from its output folder when it
 # is there; otherwise recorded again from the same seeds), the same cpu recipe, the same 100 held-out
 # evaluation seeds. Each method is one `clsdp benchmark --config cpu --tasks LiftBarrier` cell
 # (resumable; its results file lands in docs/results/benchmark_cpu/), then its open-loop error on
-# 10 training and 10 validation episodes, then one report over both folders' LiftBarrier files:
-# docs/results/liftbarrier_all_report.{md,json,png}.
+# 10 training and 10 validation episodes, then one report over both folders' LiftBarrier files
+# (a method with a benchmark cell is reported from that cell, the others from the learning issue's
+# folder): docs/results/liftbarrier_all_report.{md,json,png}.
 #
 # METHODS="dense_2d dp3_xyz" bash scripts/liftbarrier_baselines.sh runs only those, in that order.
 # Hours per method on a 2-core CPU: `clsdp benchmark --config cpu --tasks LiftBarrier --plan`.
@@ -14,7 +16,7 @@ cd "$(dirname "$0")/.."
 CLSDP=${CLSDP:-.venv/bin/clsdp}
 OUT=outputs/benchmark_cpu
 RESULTS=docs/results/benchmark_cpu
-METHODS=${METHODS:-"gaudp_lite_global dense_2d dp3_xyz gaudp_lite_local dense_3d large_dp dp3_xyzrgb"}
+METHODS=${METHODS:-"gaudp_lite_global dense_2d dp3_xyz gaudp_lite_local dense_3d large_dp dp3_xyzrgb clsdp wo_cls dp"}
 export OMP_NUM_THREADS=1
 
 if [ -f outputs/liftbarrier_cpu/demos/LiftBarrier/manifest.json ] && [ ! -e "$OUT/demos/LiftBarrier" ]; then
@@ -27,4 +29,8 @@ for method in $METHODS; do
     --samplers default ddpm --episodes 10 --out "$RESULTS/open_loop/LiftBarrier/$method" 2>&1 | tail -4
 done
 
-$CLSDP report --results docs/results/liftbarrier_cpu $RESULTS/LiftBarrier_*.json --out docs/results/liftbarrier_all_report
+reported=("$RESULTS"/LiftBarrier_*.json)
+for learning_result in docs/results/liftbarrier_cpu/LiftBarrier_*.json; do
+  [ -e "$RESULTS/$(basename "$learning_result")" ] || reported+=("$learning_result")
+done
+$CLSDP report --results "${reported[@]}" --out docs/results/liftbarrier_all_report
