@@ -5,9 +5,8 @@
 # is there; otherwise recorded again from the same seeds), the same cpu recipe, the same 100 held-out
 # evaluation seeds. Each method is one `clsdp benchmark --config cpu --tasks LiftBarrier` cell
 # (resumable; its results file lands in docs/results/benchmark_cpu/), then its open-loop error on
-# 10 training and 10 validation episodes, then one report over both folders' LiftBarrier files
-# (a method with a benchmark cell is reported from that cell, the others from the learning issue's
-# folder): docs/results/liftbarrier_all_report.{md,json,png}.
+# 10 training and 10 validation episodes, then one report over the LiftBarrier cells:
+# docs/results/liftbarrier_all_report.{md,json,png}.
 #
 # METHODS="dense_2d dp3_xyz" bash scripts/liftbarrier_baselines.sh runs only those, in that order.
 # Hours per method on a 2-core CPU: `clsdp benchmark --config cpu --tasks LiftBarrier --plan`.
@@ -29,8 +28,4 @@ for method in $METHODS; do
     --samplers default ddpm --episodes 10 --out "$RESULTS/open_loop/LiftBarrier/$method" 2>&1 | tail -4
 done
 
-reported=("$RESULTS"/LiftBarrier_*.json)
-for learning_result in docs/results/liftbarrier_cpu/LiftBarrier_*.json; do
-  [ -e "$RESULTS/$(basename "$learning_result")" ] || reported+=("$learning_result")
-done
-$CLSDP report --results "${reported[@]}" --out docs/results/liftbarrier_all_report
+$CLSDP report --results "$RESULTS"/LiftBarrier_*.json --out docs/results/liftbarrier_all_report
