@@ -44,6 +44,8 @@ COMMANDS: dict[str, Command] = {
                     "Evaluate a trained team on the fixed evaluation seeds (JSON + videos)."),
     "report": Command("clsdp.evaluation.commands:report_command",
                       "Table II / III (markdown, JSON, plot) from evaluation results files."),
+    "report seeds": Command("clsdp.evaluation.commands:seed_study_command",
+                            "Success over several trainings per (task, method): runs, mean, sd, pairs of methods."),
     "diagnose open-loop": Command("clsdp.diagnostics.commands:open_loop_command",
                                   "Open-loop action error of a trained run on its demos."),
     "diagnose curves": Command("clsdp.diagnostics.commands:curves_command",

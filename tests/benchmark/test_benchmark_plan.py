@@ -144,6 +144,29 @@ def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_pat
         benchmark_command(["--config", "smoke", "--root", str(tmp_path)])
 
 
+def test_a_further_training_seed_shares_the_data_and_keeps_its_runs_and_results_apart(tmp_path: Path) -> None:
+    """--training-seed 1: the config's demos and dataset, its own runs, logs, results and report; the
+    config's finished cell does not make the seed's cell done."""
+    config = load_config("smoke")
+    default = next(iter(config.method_specs()))
+    paths, seeded = BenchmarkPaths.of(config, tmp_path), BenchmarkPaths.of(config, tmp_path, training_seed=1)
+    assert BenchmarkPaths.of(config, tmp_path, training_seed=config.seed) == paths
+    assert (seeded.output_root, seeded.dataset("LiftBarrier")) == (paths.output_root, paths.dataset("LiftBarrier"))
+    assert seeded.run_root("LiftBarrier", default.name) == paths.output_root / "runs" / "LiftBarrier" / f"{default.name}_seed1"
+    assert seeded.results_dir == Path(f"{paths.results_dir}_seed1") and seeded.report == Path(f"{paths.report}_seed1")
+    _fake_results(paths.results_file("LiftBarrier", default.name), "LiftBarrier", default.name, 1)
+    seeded_config = dataclasses.replace(config, seed=1)
+    plan = make_plan(seeded_config, seeded)
+    step = next(s for s in plan.steps if s.id == f"LiftBarrier/{default.name}/{default.stages[0]}")
+    assert plan.status[f"LiftBarrier/{default.name}/eval"].state == TODO
+    (job, *_) = step_jobs(step, plan.status[step.id], seeded_config, seeded)
+    argv = " ".join(job.argv)
+    assert f"--out {seeded.run_root('LiftBarrier', default.name)} " in argv and "--seed 1 " in argv
+    assert job.log.name.endswith("_seed1_agent0.log")
+    _one_line_error(["--config", "smoke", "--root", str(tmp_path), "--training-seed", "1", "--readme", "README.md"],
+                    r"--readme regenerates the benchmark's own results section; drop --training-seed")
+
+
 def _one_line_error(argv: list[str], match: str) -> None:
     with pytest.raises(SystemExit) as info:
         benchmark_command(argv)

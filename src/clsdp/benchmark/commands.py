@@ -4,6 +4,7 @@
     clsdp benchmark --config cpu                            # run (or resume) everything still to do
     clsdp benchmark --config cpu --tasks LiftBarrier PlaceFood --methods clsdp wo_cls
     clsdp benchmark --config cpu --readme README.md         # regenerate the README's results section
+    clsdp benchmark --config cpu --tasks LiftBarrier --methods clsdp wo_cls --training-seed 1   # a further training
 
 A bad option (unknown config, task or method; a config file that does not parse or check) or a
 conflict between an existing output and the recipe prints one ``clsdp benchmark: error: ...``
@@ -12,6 +13,7 @@ line and exits non-zero before anything runs.
 
 from __future__ import annotations
 
+import dataclasses
 import shlex
 import time
 from dataclasses import dataclass
@@ -47,6 +49,10 @@ class BenchmarkArgs:
     """Folder the config's relative output paths are resolved against (run from the repository root)."""
     readme: Path | None = None
     """Regenerate this README's results section from the committed report and timeline; run nothing."""
+    training_seed: int | None = None
+    """Train every run again with this seed (None: the config's): same demos and datasets, runs in
+    runs/<task>/<method>_seed<N>/, results and report in <results_dir>_seed<N> (`clsdp report seeds`
+    compares the trainings)."""
 
 
 def _selected(args: BenchmarkArgs) -> BenchmarkConfig:
@@ -61,7 +67,12 @@ def benchmark_command(argv: list[str]) -> None:
     """The resumable benchmark (all tasks x methods of a committed config), or its plan with --plan."""
     args = tyro.cli(BenchmarkArgs, args=argv, prog=PROG)
     config = _selected(args)
-    paths = BenchmarkPaths.of(config, args.root)
+    if args.training_seed is not None and args.readme is not None:
+        raise SystemExit(f"{PROG}: error: --readme regenerates the benchmark's own results section; "
+                         "drop --training-seed")
+    paths = BenchmarkPaths.of(config, args.root, args.training_seed)
+    if args.training_seed is not None:
+        config = dataclasses.replace(config, seed=args.training_seed)
     try:
         if args.plan:
             print(format_plan(make_plan(config, paths)))

@@ -57,15 +57,23 @@ class BenchmarkPaths:
     """Where a benchmark's files live (config paths resolved against `root`)."""
 
     output_root: Path
-    """demos/<task>/, demos_depth/<task>/, data/<task>.zarr, runs/<task>/<method>/, logs/."""
+    """demos/<task>/, demos_depth/<task>/, data/<task>.zarr, runs/<task>/<method><run_suffix>/, logs/."""
     results_dir: Path
     """<task>_<method>.json per cell, videos/, timeline.txt."""
     report: Path
     """<report>.md / .json / .png."""
+    run_suffix: str = ""
+    """"" for the config's training seed; "_seed<N>" for a further training (`of(..., training_seed=N)`)."""
 
     @classmethod
-    def of(cls, config: BenchmarkConfig, root: Path = Path(".")) -> BenchmarkPaths:
-        return cls(Path(root) / config.output_root, Path(root) / config.results_dir, Path(root) / config.report)
+    def of(cls, config: BenchmarkConfig, root: Path = Path("."), training_seed: int | None = None) -> BenchmarkPaths:
+        """The config's paths; with a `training_seed` other than the config's, those of a further training
+        of every run: the same demos and datasets, runs/<task>/<method>_seed<N>/, and results, timeline
+        and report in <results_dir>_seed<N> / <report>_seed<N>."""
+        suffix = "" if training_seed is None or training_seed == config.seed else f"_seed{training_seed}"
+        root = Path(root)
+        return cls(root / config.output_root, root / f"{config.results_dir}{suffix}", root / f"{config.report}{suffix}",
+                   suffix)
 
     @property
     def demos_out(self) -> Path:
@@ -82,7 +90,7 @@ class BenchmarkPaths:
         return self.output_root / "data" / f"{task}.zarr"
 
     def run_root(self, task: str, method: str) -> Path:
-        return self.output_root / "runs" / task / method
+        return self.output_root / "runs" / task / f"{method}{self.run_suffix}"
 
     def results_file(self, task: str, method: str) -> Path:
         return self.results_dir / f"{task}_{method}.json"
@@ -94,7 +102,7 @@ class BenchmarkPaths:
     def log(self, step: Step, agent: int | None = None) -> Path:
         name = "_".join(filter(None, (step.method, step.stage or step.kind)))
         suffix = "" if agent is None else f"_agent{agent}"
-        return self.output_root / "logs" / (step.task or "all") / f"{name}{suffix}.log"
+        return self.output_root / "logs" / (step.task or "all") / f"{name}{self.run_suffix}{suffix}.log"
 
 
 @dataclass(frozen=True)

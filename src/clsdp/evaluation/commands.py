@@ -1,8 +1,10 @@
-"""`clsdp eval` and `clsdp report`: thin tyro layers over `evaluate.run_evaluation` and `report.make_report`.
+"""`clsdp eval`, `clsdp report` and `clsdp report seeds`: thin tyro layers over `evaluate.run_evaluation`,
+`report.make_report` and `seed_study.make_seed_study`.
 
     clsdp eval --task LiftBarrier --method clsdp --checkpoint runs/lift --episodes 100 --workers 2 \
         --out results/LiftBarrier_clsdp.json --video-episodes 0 1
     clsdp report --results results/ --out docs/results/report
+    clsdp report seeds --results results/ results_seed1/ --out docs/results/seed_study
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import tyro
 from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
 from clsdp.evaluation.report import ReportArgs, ReportError, make_report
 from clsdp.evaluation.results import ResultsFileError
+from clsdp.evaluation.seed_study import SeedStudyArgs, make_seed_study
 from clsdp.provenance import PROGRAM
 from clsdp.workers import WorkerStartError
 
@@ -47,3 +50,16 @@ def report_command(argv: list[str]) -> None:
         print(f"clsdp report: error: {error}", file=sys.stderr)
         raise SystemExit(2) from None
     print(f"wrote {args.out}.md, {args.out}.json, {args.out}.png")
+
+
+def seed_study_command(argv: list[str]) -> None:
+    """Success over several trainings per (task, method), from results files."""
+    args = tyro.cli(SeedStudyArgs, args=argv, prog="clsdp report seeds")
+    command = shlex.join([PROGRAM, "report", "seeds", "--results", *map(str, args.results), "--out", str(args.out)])
+    try:
+        groups = make_seed_study(args.results, args.out, command)
+    except (ResultsFileError, ReportError) as error:
+        print(f"clsdp report seeds: error: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
+    runs = sum(len(g.runs) for g in groups)
+    print(f"{runs} runs in {len(groups)} cells -> {args.out}.md, {args.out}.json")
