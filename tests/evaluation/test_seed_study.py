@@ -27,17 +27,17 @@ def _run(folder: Path, method: str, training_seed: int | None, wins: int, n: int
 
 
 def test_runs_means_and_pairs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    for seed, (ours, plain) in enumerate([(9, 5), (7, 8), (8, 5)]):
+    for seed, (ours, plain) in zip((0, 2, 10), [(9, 5), (7, 8), (8, 5)], strict=True):
         folder = tmp_path / (f"cpu_seed{seed}" if seed else "cpu")
         _run(folder, "clsdp", seed, ours)
         _run(folder, "wo_cls", seed, plain)
     out = tmp_path / "study"
-    seed_study_command(["--results", str(tmp_path / "cpu"), str(tmp_path / "cpu_seed1"), str(tmp_path / "cpu_seed2"),
+    seed_study_command(["--results", str(tmp_path / "cpu"), str(tmp_path / "cpu_seed10"), str(tmp_path / "cpu_seed2"),
                         "--out", str(out)])
     assert "6 runs in 2 cells" in capsys.readouterr().out
     study = json.loads(out.with_suffix(".json").read_text())
     clsdp, wo_cls = study["groups"]
-    assert (clsdp["method"], [r["name"] for r in clsdp["runs"]]) == ("clsdp", ["seed 0", "seed 1", "seed 2"])
+    assert (clsdp["method"], [r["name"] for r in clsdp["runs"]]) == ("clsdp", ["seed 0", "seed 2", "seed 10"])
     assert [r["percent"] for r in clsdp["runs"]] == [90.0, 70.0, 80.0]
     assert clsdp["mean"] == pytest.approx(80.0) and clsdp["sd"] == pytest.approx(10.0)
     assert clsdp["original_mean"] == pytest.approx(90.0)  # one more episode each under RoboFactory's check
@@ -50,7 +50,7 @@ def test_runs_means_and_pairs(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert "| LiftBarrier | CLS-DP (ours) | 3 | 80.0 | 10.0 | 70-90 | 90.0 |" in markdown
     assert "| +20.0 | 83% | 9 |" in markdown
     before = markdown
-    seed_study_command(["--results", str(tmp_path / "cpu"), str(tmp_path / "cpu_seed1"), str(tmp_path / "cpu_seed2"),
+    seed_study_command(["--results", str(tmp_path / "cpu"), str(tmp_path / "cpu_seed10"), str(tmp_path / "cpu_seed2"),
                         "--out", str(out)])
     assert out.with_suffix(".md").read_text() == before  # deterministic
 

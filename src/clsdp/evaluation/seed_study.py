@@ -91,11 +91,23 @@ class Pair:
     run_pairs: int
 
 
-def run_name(results: EvalResults) -> str:
-    """"seed <N>" where the file records the benchmark's training seed, else the checkpoint path."""
+def training_seed(results: EvalResults) -> int | None:
+    """The benchmark's training seed, where the results file records it."""
     benchmark = results.config.get("benchmark")
     seed = benchmark.get("seed") if isinstance(benchmark, dict) else None
-    return f"seed {seed}" if isinstance(seed, int) else results.checkpoint
+    return seed if isinstance(seed, int) and not isinstance(seed, bool) else None
+
+
+def run_name(results: EvalResults) -> str:
+    """"seed <N>" where the file records the benchmark's training seed, else the checkpoint path."""
+    seed = training_seed(results)
+    return results.checkpoint if seed is None else f"seed {seed}"
+
+
+def _run_order(item: tuple[Path, EvalResults]) -> tuple[bool, int, str]:
+    """Seeded runs by seed (2 before 10), then the others by checkpoint."""
+    seed = training_seed(item[1])
+    return seed is None, seed or 0, run_name(item[1])
 
 
 def _run(source: str, results: EvalResults) -> Run:
@@ -128,7 +140,7 @@ def build_groups(loaded: Sequence[tuple[Path, EvalResults]]) -> tuple[Group, ...
     groups = []
     for task in TASK_SPECS:
         for method in method_order(m for t, m in by_cell if t == task):
-            runs = sorted(by_cell[(task, method)], key=lambda item: run_name(item[1]))
+            runs = sorted(by_cell[(task, method)], key=_run_order)
             groups.append(Group(task, method, runs[0][1].method_label, tuple(_run(str(p), r) for p, r in runs)))
     return tuple(groups)
 
