@@ -160,7 +160,8 @@ def method_order(methods: Iterable[str]) -> list[str]:
     return sorted(set(methods), key=lambda m: (rank.get(m, len(rank)), m))
 
 
-def _cell(source: str, results: EvalResults, key: SuccessKey) -> Cell:
+def success_cell(source: str, results: EvalResults, key: SuccessKey = "success_once") -> Cell:
+    """One results file's successes under `key`, with its Wilson 95% interval."""
     n = len(results.episodes)
     successes = round(success_rate(results.episodes, key) * n)
     low, high = wilson_interval(successes, n)
@@ -225,7 +226,7 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
 
 
 def _method_row(method: str, label: str, entries: dict[str, tuple[str, EvalResults]], key: SuccessKey) -> MethodRow:
-    return MethodRow(method, label, {t: _cell(entries[t][0], entries[t][1], key) for t in TASK_SPECS if t in entries})
+    return MethodRow(method, label, {t: success_cell(entries[t][0], entries[t][1], key) for t in TASK_SPECS if t in entries})
 
 
 def _range(values: Iterable[int]) -> str:

@@ -24,8 +24,8 @@ from statistics import fmean, stdev
 
 from clsdp.atomic import atomic_write
 from clsdp.envs.registry import TASK_SPECS
-from clsdp.evaluation.metrics import success_rate, wilson_interval
-from clsdp.evaluation.report import ReportError, method_order
+from clsdp.evaluation.metrics import success_rate
+from clsdp.evaluation.report import Cell, ReportError, method_order, success_cell
 from clsdp.evaluation.results import EvalResults, load_results_files
 
 SCHEMA = "clsdp.seed_study/1"
@@ -37,13 +37,8 @@ class Run:
 
     name: str
     """"seed <N>" (the benchmark's training seed) or the checkpoint path."""
-    source: str
-    successes: int
-    episodes: int
-    percent: float
-    low: float
-    """Wilson 95% bounds, in percent."""
-    high: float
+    cell: Cell
+    """Its success (our strict check) with the Wilson 95% interval and its source file."""
     original_percent: float | None
     """RoboFactory's original success check (None where the file does not record it)."""
 
@@ -59,7 +54,7 @@ class Group:
 
     @property
     def rates(self) -> list[float]:
-        return [r.percent for r in self.runs]
+        return [r.cell.percent for r in self.runs]
 
     @property
     def mean(self) -> float:
@@ -111,12 +106,9 @@ def _run_order(item: tuple[Path, EvalResults]) -> tuple[bool, int, str]:
 
 
 def _run(source: str, results: EvalResults) -> Run:
-    n = len(results.episodes)
-    wins = sum(e.success_once for e in results.episodes)
-    low, high = wilson_interval(wins, n)
     has_original = all(e.success_original_once is not None for e in results.episodes)
     original = 100 * success_rate(results.episodes, "success_original_once") if has_original else None
-    return Run(run_name(results), source, wins, n, 100 * wins / n, 100 * low, 100 * high, original)
+    return Run(run_name(results), success_cell(source, results), original)
 
 
 def build_groups(loaded: Sequence[tuple[Path, EvalResults]]) -> tuple[Group, ...]:
@@ -171,8 +163,9 @@ def render_markdown(groups: Sequence[Group], command: str) -> str:
              "|---|---|---|---|---|---|---|"]
     for g in groups:
         for r in g.runs:
-            lines.append(f"| {g.task} | {g.label} | {r.name} | {r.successes}/{r.episodes} = {r.percent:.0f} | "
-                         f"[{r.low:.1f}, {r.high:.1f}] | {_f(r.original_percent, 0)} | {r.source} |")
+            c = r.cell
+            lines.append(f"| {g.task} | {g.label} | {r.name} | {c.successes}/{c.episodes} = {c.percent:.0f} | "
+                         f"[{c.low:.1f}, {c.high:.1f}] | {_f(r.original_percent, 0)} | {c.source} |")
     lines += ["", "## Over the runs", "",
               "| task | method | runs | mean (%) | sd (points) | range (%) | RoboFactory mean (%) |",
               "|---|---|---|---|---|---|---|"]
@@ -194,7 +187,8 @@ def study_dict(groups: Sequence[Group], command: str) -> dict:
     return {"schema": SCHEMA, "command": command,
             "groups": [{**{k: v for k, v in asdict(g).items() if k != "runs"}, "mean": g.mean, "sd": g.sd,
                         "original_mean": g.original_mean,
-                        "runs": [asdict(r) for r in g.runs]} for g in groups],
+                        "runs": [{"name": r.name, **asdict(r.cell), "original_percent": r.original_percent}
+                                 for r in g.runs]} for g in groups],
             "pairs": [asdict(p) for p in pairs(groups)]}
 
 
