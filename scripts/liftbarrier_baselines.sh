@@ -5,7 +5,7 @@
 # is there; otherwise recorded again from the same seeds), the same cpu recipe, the same 100 held-out
 # evaluation seeds. Each method is one `clsdp benchmark --config cpu --tasks LiftBarrier` cell
 # (resumable; its results file lands in docs/results/benchmark_cpu/), then its open-loop error on
-# 10 training and 10 validation episodes, then one report over the LiftBarrier cells:
+# 10 training and 10 validation episodes (both by scripts/benchmark_cell.sh), then one report over the LiftBarrier cells:
 # docs/results/liftbarrier_all_report.{md,json,png}.
 #
 # METHODS="dense_2d dp3_xyz" bash scripts/liftbarrier_baselines.sh runs only those, in that order.
@@ -14,7 +14,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 CLSDP=${CLSDP:-.venv/bin/clsdp}
 OUT=outputs/benchmark_cpu
-RESULTS=docs/results/benchmark_cpu
 METHODS=${METHODS:-"gaudp_lite_global dense_2d dp3_xyz gaudp_lite_local dense_3d large_dp dp3_xyzrgb clsdp wo_cls dp"}
 export OMP_NUM_THREADS=1
 
@@ -23,9 +22,7 @@ if [ -f outputs/liftbarrier_cpu/demos/LiftBarrier/manifest.json ] && [ ! -e "$OU
 fi
 
 for method in $METHODS; do
-  $CLSDP benchmark --config cpu --tasks LiftBarrier --methods "$method"
-  $CLSDP diagnose open-loop --checkpoint "$OUT/runs/LiftBarrier/$method" --dataset "$OUT/data/LiftBarrier.zarr" \
-    --samplers default ddpm --episodes 10 --out "$RESULTS/open_loop/LiftBarrier/$method" 2>&1 | tail -4
+  CLSDP=$CLSDP bash scripts/benchmark_cell.sh LiftBarrier "$method"
 done
 
-$CLSDP report --results "$RESULTS"/LiftBarrier_*.json --out docs/results/liftbarrier_all_report
+$CLSDP report --results docs/results/benchmark_cpu/LiftBarrier_*.json --out docs/results/liftbarrier_all_report
