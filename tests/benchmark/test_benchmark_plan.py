@@ -17,10 +17,13 @@ from clsdp.benchmark.plan import CONFLICT, DONE, NOT_NEEDED, TODO, BenchmarkPath
 from clsdp.benchmark.runner import step_jobs
 from clsdp.benchmark.timeline import Timeline
 from clsdp.config import PRESETS
+from clsdp.data.build import BuildConfig, build_dataset
+from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.methods import DEFAULT_METHOD, METHODS
-from clsdp.runs.layout import CONFIG_FILE, checkpoint_path, stage_run_dir
+from clsdp.runs.layout import CONFIG_FILE, DATASET_FINGERPRINT, checkpoint_path, stage_run_dir
+from helpers.demo_files import write_demo_file
 
 REPO = Path(__file__).resolve().parents[2]
 BENCHMARK_METHODS = [name for name, spec in METHODS.items() if not spec.diagnostic]
@@ -99,13 +102,14 @@ def _fake_checkpoint(run_dir: Path, step: int) -> Path:
     return ckpt
 
 
-def _fake_results(path: Path, task: str, method: str, episodes: int) -> None:
+def _fake_results(path: Path, task: str, method: str, episodes: int, dataset_fingerprint: str | None = None) -> None:
     eps = tuple(Episode(seed=1_000_000 + k, instruction="lift", success_once=k == 0, success_at_end=False, length=5,
                         success_original_once=k == 0, first_steps={"success": 3} if k == 0 else {})
                 for k in range(episodes))
     save_results(EvalResults(task=task, num_agents=2, method=method, method_label=METHODS[method].label, preset="cpu",
                              encoder="e", checkpoint="runs", config={}, commit="c", instruction_split="heldout",
-                             parameters=Parameters(deployment=1, training_only=0), episodes=eps), path)
+                             parameters=Parameters(deployment=1, training_only=0), episodes=eps,
+                             dataset_fingerprint=dataset_fingerprint), path)
 
 
 def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_path: Path) -> None:
@@ -142,6 +146,30 @@ def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_pat
     assert plan.status[f"LiftBarrier/{joint.name}/eval"].state == CONFLICT
     with pytest.raises(SystemExit, match=r"has 3 episodes, the recipe asks 1: delete it"):
         benchmark_command(["--config", "smoke", "--root", str(tmp_path)])
+
+
+def test_a_cell_trained_on_other_demos_than_the_dataset_is_a_conflict(tmp_path: Path) -> None:
+    """The task's dataset on disk has one fingerprint; a results file, or a checkpoint, that recorded
+    another was trained on demos recorded before: a conflict naming both. Unrecorded ones pass."""
+    config = load_config("smoke")
+    paths = BenchmarkPaths.of(config, tmp_path)
+    default, joint = (s for s in config.method_specs())
+    h5 = write_demo_file(tmp_path / "fake_demos", steps=(20, 24))
+    build_dataset(BuildConfig(demos=(h5,), out=paths.dataset("LiftBarrier"), image_size=32, val_ratio=0.0))
+    current = DatasetStore.open(paths.dataset("LiftBarrier")).fingerprint
+    results = paths.results_file("LiftBarrier", default.name)
+    for recorded, state in ((None, DONE), (current, DONE), ("0000000000000000", CONFLICT)):
+        _fake_results(results, "LiftBarrier", default.name, 1, dataset_fingerprint=recorded)
+        status = make_plan(config, paths).status[f"LiftBarrier/{default.name}/eval"]
+        assert status.state == state, recorded
+    assert f"0000000000000000, but {paths.dataset('LiftBarrier')} is {current}" in status.detail
+    assert status.detail.startswith(f"{results}: trained on dataset")
+    run_dir = stage_run_dir(paths.run_root("LiftBarrier", joint.name), joint, joint.policy_stage)
+    ckpt = _fake_checkpoint(run_dir, 2)
+    assert make_plan(config, paths).status[f"LiftBarrier/{joint.name}/{joint.policy_stage}"].state == TODO
+    (ckpt / CONFIG_FILE).write_text(json.dumps({DATASET_FINGERPRINT: "0000000000000000"}))
+    status = make_plan(config, paths).status[f"LiftBarrier/{joint.name}/{joint.policy_stage}"]
+    assert (status.state, status.detail.split(": trained")[0]) == (CONFLICT, str(run_dir))
 
 
 def test_a_further_training_seed_shares_the_data_and_keeps_its_runs_and_results_apart(tmp_path: Path) -> None:

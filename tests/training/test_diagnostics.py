@@ -3,15 +3,18 @@
 
 import dataclasses
 import json
+import shlex
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from clsdp.cli import main
 from clsdp.config import ExperimentConfig, apply_overrides
 from clsdp.constants import PRIOR_LOG_STD, PRIOR_MEAN
 from clsdp.data.build import BuildConfig, build_dataset
+from clsdp.data.store import DatasetStore
 from clsdp.diagnostics.measure import OpenLoopArgs, parse_sampler, run_open_loop
 from clsdp.diagnostics.open_loop import open_loop_error, window_errors
 from clsdp.methods import configure
@@ -83,6 +86,14 @@ def test_training_logs_validation_loss_and_open_loop_error(store: Path, tiny_cfg
                                         out=tmp_path / "diag"))
     assert set(report["policies"]["agent0"]) == {"default/train", "default/val", "ddpm/train", "ddpm/val"}
     assert (tmp_path / "diag" / "open_loop_agent0.png").read_bytes().startswith(b"\x89PNG")
+    assert report["dataset_fingerprint"] == DatasetStore.open(store).fingerprint
+    assert report["config"]["samplers"] == ["default", "ddpm"] and report["commit"]
+    # The recorded command line writes the same measurements again.
+    program, *argv = shlex.split(report["command"].replace(str(tmp_path / "diag"), str(tmp_path / "again")))
+    assert program == "clsdp"
+    main(argv)
+    again = json.loads((tmp_path / "again" / "open_loop.json").read_text())
+    assert again["policies"] == report["policies"]
 
 
 def test_sampler_specs_are_parsed_with_clear_errors() -> None:

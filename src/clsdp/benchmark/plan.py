@@ -24,7 +24,8 @@ the agents whose later stage is still to do, and the demos, the depth files and 
 while a training of the task is. An output that exists but was made with another recipe (more
 demos, other cameras, a plain dataset where a geometry method still trains, a checkpoint past the
 final step, another episode count) is a *conflict*: the run refuses to touch it and names what to
-delete.
+delete. So is a checkpoint, or a results file, whose policies were trained on another dataset than
+the task's on disk (their recorded `DatasetStore.fingerprint` differs: the demos were recorded again).
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ from clsdp.evaluation.results import ResultsFileError, load_results, load_result
 from clsdp.experts.demos import demo_path
 from clsdp.methods import MethodSpec, get_method
 from clsdp.provenance import PROGRAM
-from clsdp.runs.layout import latest_checkpoint, stage_run_dir
+from clsdp.runs.checkpoints import CheckpointError, checkpoint_entry
+from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
 
 Kind = Literal["demos", "depth", "dataset", "train", "eval", "report"]
 DONE, TODO, NOT_NEEDED, CONFLICT = "done", "to do", "not needed", "conflict"
@@ -297,6 +299,22 @@ def check_dataset(config: BenchmarkConfig, recipe: TaskRecipe, paths: BenchmarkP
     return Check(True, f"{len(meta.episodes)} episodes at {meta.image_size} px{with_geometry}", left=0.0)
 
 
+def dataset_fingerprint(paths: BenchmarkPaths, task: str) -> str | None:
+    """The fingerprint of the task's dataset on disk (None: not built yet, or unreadable)."""
+    try:
+        return DatasetStore.open(paths.dataset(task)).fingerprint
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _other_demos(what: str, trained_on: object, fingerprint: str | None, paths: BenchmarkPaths, task: str) -> str:
+    """The conflict of an output made from another dataset than the task's ("" when it is not)."""
+    if trained_on is None or fingerprint is None or trained_on == fingerprint:
+        return ""
+    return (f"{what}: trained on dataset {trained_on}, but {paths.dataset(task)} is {fingerprint} "
+            "(demos recorded again): delete one of them")
+
+
 def checkpoint_step(run_dir: Path) -> int:
     """The step of a run's latest complete checkpoint (0 when it has none)."""
     ckpt = latest_checkpoint(run_dir)
@@ -307,17 +325,28 @@ def final_step(recipe: TaskRecipe, spec: MethodSpec, stage: str) -> int:
     return recipe.stage(spec.train_field(stage)).steps
 
 
-def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: BenchmarkPaths) -> Check:
+def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: BenchmarkPaths,
+                   fingerprint: str | None = None) -> Check:
+    """`fingerprint`: the task's dataset's (a run trained on another is a conflict)."""
     spec = step.spec
     run_dir = stage_run_dir(paths.run_root(step.task, spec.name), spec, step.stage, agent)
     reached, final = checkpoint_step(run_dir), final_step(recipe, spec, step.stage)
     if reached > final:
         return Check(False, conflict=f"{run_dir} has a checkpoint at step {reached}, past the recipe's {final}: "
                      "delete the run to train it again")
+    if reached:
+        try:
+            trained_on = checkpoint_entry(latest_checkpoint(run_dir), DATASET_FINGERPRINT)
+        except CheckpointError as error:
+            return Check(False, conflict=f"{error}: delete the run to train it again")
+        stale = _other_demos(str(run_dir), trained_on, fingerprint, paths, step.task)
+        if stale:
+            return Check(False, conflict=stale)
     return Check(reached == final, f"{reached}/{final}", left=1 - reached / final)
 
 
-def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths) -> Check:
+def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, fingerprint: str | None = None) -> Check:
+    """`fingerprint`: the task's dataset's (results of policies trained on another are a conflict)."""
     path = paths.results_file(step.task, step.method)
     if not path.is_file():
         return Check(False, f"{recipe.eval_episodes} episode{'s' * (recipe.eval_episodes != 1)}")
@@ -331,6 +360,9 @@ def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths) -> Chec
     if n != recipe.eval_episodes:
         return Check(False, conflict=f"{path} has {n} episodes, the recipe asks {recipe.eval_episodes}: "
                      "delete it to evaluate again")
+    stale = _other_demos(str(path), results.dataset_fingerprint, fingerprint, paths, step.task)
+    if stale:
+        return Check(False, conflict=stale)
     wins = sum(e.success_once for e in results.episodes)
     return Check(True, f"success {wins}/{n}", left=0.0)
 
@@ -391,15 +423,16 @@ def make_plan(config: BenchmarkConfig, paths: BenchmarkPaths) -> Plan:
     for recipe in config.tasks:
         task_steps = by_task[recipe.task]
         training_needed, geometry_needed = False, []
+        fingerprint = dataset_fingerprint(paths, recipe.task)
         for spec in config.method_specs():
             cell = [s for s in task_steps if s.method == spec.name]
             evaluation = cell[-1]
-            results = check_results(recipe, evaluation, paths)
+            results = check_results(recipe, evaluation, paths, fingerprint)
             plan.status[evaluation.id] = Status(CONFLICT, results.conflict) if results.conflict else \
                 _status(results, needed=True)
             needed = set(cell[0].agents) if plan.status[evaluation.id].state == TODO else set()
             for step in reversed(cell[:-1]):  # the stages, the deployed one first
-                checks = {a: check_training(recipe, step, a, paths) for a in step.agents}
+                checks = {a: check_training(recipe, step, a, paths, fingerprint) for a in step.agents}
                 todo = tuple(a for a in step.agents if a in needed and not checks[a].complete)
                 conflict = next((c.conflict for a, c in checks.items() if a in todo and c.conflict), "")
                 left = max((checks[a].left for a in todo), default=0.0)

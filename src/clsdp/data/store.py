@@ -24,6 +24,8 @@ Step t of the store pairs s_t with a_t (the final observation s_T of each demo i
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -182,6 +184,20 @@ class DatasetStore:
             _root=root,
             object_pose=root[OBJECT_POSE_KEY][:] if OBJECT_POSE_KEY in root else None,
         )
+
+    @property
+    def fingerprint(self) -> str:
+        """A digest of which demos the store holds: its episodes' sources, split, states and actions.
+
+        Two stores built from the same demos share it (whatever their folder, image size or geometry);
+        demos recorded again give another. Training records it, so a run can be matched to its data.
+        """
+        digest = hashlib.sha256()
+        episodes = [(Path(e.file).name, e.seed, e.num_steps, e.success) for e in self.meta.episodes]
+        digest.update(json.dumps(episodes).encode())
+        for array in (self.episode_ends, self.is_val, self.instruction_id, self.qpos, self.action):
+            digest.update(np.ascontiguousarray(array).tobytes())
+        return digest.hexdigest()[:16]
 
     def rgb(self, agent_index: int) -> zarr.Array:
         """Agent `agent_index`'s images, (ΣT, 3, h, w) uint8, read lazily by slice."""

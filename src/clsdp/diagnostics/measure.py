@@ -9,7 +9,8 @@ its default only, and the report's `notes` say so) and each split (train, val) o
 its method trained on (`clsdp.diagnostics.policies`), prints the median / p90 max-joint error
 (radians, executed slice) over windows taken every n_action_steps, and writes `open_loop.json`
 plus `open_loop_<policy>.png` (predicted vs recorded arm-joint targets over one validation
-episode) under --out.
+episode) under --out. The JSON records the command line that writes it again, the arguments, the
+commit and the dataset's fingerprint (which demos it measured on).
 
     clsdp diagnose curves --runs runs/lift runs/lift_wo --out docs/results/learning_curves
 
@@ -20,11 +21,14 @@ run root) against the training step, and writes the series as JSON beside the PN
 from __future__ import annotations
 
 import json
+import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
 from clsdp.atomic import atomic_write
+from clsdp.data.store import DatasetStore
 from clsdp.methods import MethodSpec
+from clsdp.provenance import PROGRAM, args_config, git_commit
 
 
 @dataclass
@@ -68,6 +72,13 @@ def policy_samplers(spec: MethodSpec, samplers: tuple[str, ...]) -> tuple[tuple[
     return ("default",), note
 
 
+def open_loop_command_line(args: OpenLoopArgs, out: Path) -> str:
+    """The `clsdp diagnose open-loop` command line that writes this report again."""
+    return shlex.join([PROGRAM, "diagnose", "open-loop", "--checkpoint", str(args.checkpoint), "--dataset",
+                       str(args.dataset), "--samplers", *args.samplers, "--episodes", str(args.episodes),
+                       "--seed", str(args.seed), "--out", str(out)])
+
+
 def run_open_loop(args: OpenLoopArgs) -> dict:
     """Measure, print, write open_loop.json and the plots; returns the JSON content."""
     from clsdp.diagnostics.open_loop import open_loop_error
@@ -78,7 +89,10 @@ def run_open_loop(args: OpenLoopArgs) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     for sampler in args.samplers:
         parse_sampler(sampler)  # refuse a bad spec before loading anything
-    report: dict = {"checkpoint": str(args.checkpoint), "dataset": str(args.dataset), "policies": {}, "notes": {}}
+    report: dict = {"checkpoint": str(args.checkpoint), "dataset": str(args.dataset),
+                    "dataset_fingerprint": DatasetStore.open(args.dataset).fingerprint,
+                    "command": open_loop_command_line(args, out), "config": args_config(args), "commit": git_commit(),
+                    "policies": {}, "notes": {}}
     for policy in policies_with_windows(args.checkpoint, args.dataset):
         name, dims = policy.name, policy.dims
         samplers, note = policy_samplers(policy.spec, args.samplers)

@@ -7,7 +7,9 @@ the bad field. Only the episodes are stored; rates and intervals are derived by 
 Version 2 adds, per episode, RoboFactory's original success check (`success_original_once`) and
 the first step at which each of the task's conditions held (`first_steps`), and, per file, the
 seed split (`eval`, or `demo` for the labelled training-seed diagnostic). Version-1 files still
-load: their episodes have `success_original_once = None` and no `first_steps`.
+load: their episodes have `success_original_once = None` and no `first_steps`. `dataset_fingerprint`
+(which demos the policies were trained on) may be absent or null: files written before it existed,
+or policies trained before checkpoints recorded it.
 """
 
 from __future__ import annotations
@@ -84,6 +86,8 @@ class EvalResults:
     episodes: tuple[Episode, ...]
     seed_split: str = "eval"
     """One of SEED_SPLITS; reports refuse `demo` (training-seed) results in their tables."""
+    dataset_fingerprint: str | None = None
+    """`DatasetStore.fingerprint` of the dataset the policies were trained on (None: not recorded)."""
     schema: str = field(default=SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
@@ -107,8 +111,10 @@ class _FieldError(ValueError):
 _TOP_TYPES: dict[str, type] = {
     "schema": str, "task": str, "num_agents": int, "method": str, "method_label": str, "preset": str,
     "encoder": str, "checkpoint": str, "config": dict, "commit": str, "instruction_split": str,
-    "parameters": dict, "episodes": list, "seed_split": str,
+    "parameters": dict, "episodes": list, "seed_split": str, "dataset_fingerprint": str,
 }
+_OPTIONAL_TOP = ("dataset_fingerprint",)
+"""Fields that may be absent or null in any version."""
 _EPISODE_TYPES: dict[str, type] = {
     "seed": int, "instruction": str, "success_once": bool, "success_at_end": bool, "length": int,
     "success_original_once": bool, "first_steps": dict,
@@ -118,8 +124,12 @@ _V1_ONLY_MISSING = {"top": ("seed_split",), "episode": ("success_original_once",
 _PARAMETER_TYPES: dict[str, type] = {"deployment": int, "training_only": int}
 
 
-def _checked(data: Any, types: dict[str, type], where: str, absent: tuple[str, ...] = ()) -> dict[str, Any]:
-    """Check that `data` is an object with exactly the keys of `types` (less `absent`), each of its type."""
+def _checked(data: Any, types: dict[str, type], where: str, absent: tuple[str, ...] = (),
+             optional: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Check that `data` is an object with exactly the keys of `types` (less `absent`), each of its
+    type; keys in `optional` may also be missing or null."""
+    if isinstance(data, dict):
+        absent = (*absent, *(k for k in optional if data.get(k) is None))
     types = {k: v for k, v in types.items() if k not in absent}
     prefix = f"{where}: " if where else ""
     if not isinstance(data, dict):
@@ -127,7 +137,7 @@ def _checked(data: Any, types: dict[str, type], where: str, absent: tuple[str, .
     missing = [k for k in types if k not in data]
     if missing:
         raise _FieldError(f"{prefix}missing field {missing[0]!r}")
-    unknown = sorted(k for k in data if k not in types)
+    unknown = sorted(k for k in data if k not in types and k not in optional)
     if unknown:
         raise _FieldError(f"{prefix}unknown field {unknown[0]!r}")
     for key, kind in types.items():
@@ -155,7 +165,7 @@ def _parse_episode(data: Any, where: str, v1: bool) -> Episode:
 
 def _parse_results(data: Any) -> EvalResults:
     v1 = isinstance(data, dict) and data.get("schema") == SCHEMA_V1
-    top = _checked(data, _TOP_TYPES, "", _V1_ONLY_MISSING["top"] if v1 else ())
+    top = _checked(data, _TOP_TYPES, "", _V1_ONLY_MISSING["top"] if v1 else (), _OPTIONAL_TOP)
     if top["schema"] not in (SCHEMA, SCHEMA_V1):
         raise _FieldError(f"schema: expected {SCHEMA!r}, got {top['schema']!r}")
     if top.get("seed_split", "eval") not in SEED_SPLITS:

@@ -37,6 +37,16 @@ def read_checkpoint_config(ckpt: Path) -> tuple[ExperimentConfig, dict[str, Any]
         raise CheckpointError(f"{path}: unreadable checkpoint config ({error})") from None
 
 
+def checkpoint_entry(ckpt: Path, key: str) -> Any:
+    """One entry of a checkpoint's raw config JSON (None when absent), without building its config."""
+    path = Path(ckpt) / CONFIG_FILE
+    try:
+        raw = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise CheckpointError(f"{path}: unreadable checkpoint config ({error})") from None
+    return raw.get(key) if isinstance(raw, dict) else None
+
+
 def check_compatible(cfg: ExperimentConfig, ckpt: Path, num_agents: int | None, action_dim: int | None) -> None:
     """Raise a clear CheckpointError when a checkpoint's agent count or action dim differ from the task's."""
     if num_agents is not None and cfg.dims.num_agents != num_agents:

@@ -15,8 +15,14 @@ from clsdp.constants import ACTION_DIM
 from clsdp.methods import DeploySettings, MethodSpec, get_method
 from clsdp.methods.team import Team
 from clsdp.models.policy import ChunkedPolicy
-from clsdp.runs.checkpoints import check_compatible, latest_method_checkpoint, load_stage_model, read_checkpoint_config
-from clsdp.runs.layout import CAMERA_HW, DEPLOYMENT_MANIFEST, policy_run_dirs
+from clsdp.runs.checkpoints import (
+    check_compatible,
+    checkpoint_entry,
+    latest_method_checkpoint,
+    load_stage_model,
+    read_checkpoint_config,
+)
+from clsdp.runs.layout import CAMERA_HW, DATASET_FINGERPRINT, DEPLOYMENT_MANIFEST, policy_run_dirs
 
 
 def load_policies(run_root: Path, spec: MethodSpec, num_agents: int, settings: DeploySettings = DeploySettings(),
@@ -43,25 +49,36 @@ def training_only_parameters(run_root: Path, spec: MethodSpec, num_agents: int) 
     return total
 
 
+def _recorded(run_root: Path, spec: MethodSpec, num_agents: int, key: str, what: str) -> Any:
+    """The value every policy checkpoint's config records under `key` (None when none records it);
+    raises when the policies disagree."""
+    values = set()
+    for run_dir in policy_run_dirs(run_root, spec, num_agents):
+        value = checkpoint_entry(latest_method_checkpoint(run_dir, spec.name), key)
+        if value is not None:
+            values.add(tuple(value) if isinstance(value, list) else value)
+    if len(values) > 1:
+        raise ValueError(f"{run_root}: the policies were trained on different {what} {sorted(values)}")
+    return next(iter(values), None)
+
+
 def trained_camera_hw(run_root: Path, spec: MethodSpec, num_agents: int) -> tuple[int, int] | None:
     """[height, width] of the demo cameras the run's policies were trained on, or None when unrecorded.
 
     Read from each policy checkpoint's config (runs trained since the entry exists; all must
     agree), else from an exported team's deployment manifest.
     """
-    sizes = set()
-    for run_dir in policy_run_dirs(run_root, spec, num_agents):
-        ckpt = latest_method_checkpoint(run_dir, spec.name)
-        hw = read_checkpoint_config(ckpt)[1].get(CAMERA_HW)
-        if hw is not None:
-            sizes.add(tuple(hw))
-    if len(sizes) > 1:
-        raise ValueError(f"{run_root}: the policies were trained on different camera sizes {sorted(sizes)}")
+    hw = _recorded(run_root, spec, num_agents, CAMERA_HW, "camera sizes")
     manifest = Path(run_root) / DEPLOYMENT_MANIFEST
-    if not sizes and manifest.is_file():
+    if hw is None and manifest.is_file():
         hw = json.loads(manifest.read_text()).get(CAMERA_HW)
-        return None if hw is None else tuple(hw)
-    return next(iter(sizes), None)
+    return None if hw is None else tuple(hw)
+
+
+def trained_dataset_fingerprint(run_root: Path, spec: MethodSpec, num_agents: int) -> str | None:
+    """The fingerprint of the dataset the run's policies were trained on (all must agree), or None
+    for runs trained before checkpoints recorded it."""
+    return _recorded(run_root, spec, num_agents, DATASET_FINGERPRINT, "datasets")
 
 
 def check_camera(run_root: Path, spec: MethodSpec, num_agents: int, camera_hw: tuple[int, int]) -> None:
@@ -89,7 +106,8 @@ class TeamLoader:
         return self.spec.make_team(load_policies(self.run_dir, self.spec, self.num_agents, self.settings), self.num_agents)
 
     def describe(self) -> dict[str, Any]:
-        """Preset, encoder name and parameter counts of the run (loads it, so a bad run fails early)."""
+        """Preset, encoder name, parameter counts and training data of the run (loads it, so a bad
+        run fails early)."""
         team = self()
         first = latest_method_checkpoint(policy_run_dirs(self.run_dir, self.spec, self.num_agents)[0], self.method)
         cfg = read_checkpoint_config(first)[0]
@@ -98,4 +116,5 @@ class TeamLoader:
             "encoder": self.spec.encoder_description(cfg),
             "deployment_parameters": team.parameter_count(),
             "training_only_parameters": training_only_parameters(self.run_dir, self.spec, self.num_agents),
+            "dataset_fingerprint": trained_dataset_fingerprint(self.run_dir, self.spec, self.num_agents),
         }

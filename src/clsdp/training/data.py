@@ -25,7 +25,7 @@ from clsdp.data.dataset import Split
 from clsdp.data.windows import RecordedWindows, WindowSource
 from clsdp.methods.spec import DataView
 from clsdp.normalizer import Normalizer
-from clsdp.runs.layout import CAMERA_HW
+from clsdp.runs.layout import CAMERA_HW, DATASET_FINGERPRINT
 from clsdp.training.synthetic import SyntheticWindows
 
 
@@ -65,7 +65,8 @@ class TrainingData:
     val: Dataset | None
     normalizer: Normalizer
     provenance: dict[str, Any]
-    """Checkpoint config entries about the data: the demos' camera size (empty for synthetic data)."""
+    """Checkpoint config entries about the data: the demos' camera size and the dataset's fingerprint
+    (empty for synthetic data)."""
 
     def map(self, fn: Callable[[Dataset], Dataset]) -> TrainingData:
         """Both splits passed through `fn` (e.g. a method's `prepare_data`)."""
@@ -80,7 +81,9 @@ def open_training_data(path: Path | None, view: DataView, agent: int | None, dim
     source = window_source(path, dims, synthetic_samples, observation_keys)
     train, normalizer = view.open(source, agent, "train")
     val = view.open(source, agent, "val")[0] if "val" in source.splits() else None
-    provenance = {} if path is None else {CAMERA_HW: list(train.store.meta.source_image_hw)}
+    store = None if path is None else train.store
+    provenance = {} if store is None else {CAMERA_HW: list(store.meta.source_image_hw),
+                                           DATASET_FINGERPRINT: store.fingerprint}
     return TrainingData(train, val, normalizer, provenance)
 
 

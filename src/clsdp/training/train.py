@@ -31,8 +31,8 @@ from clsdp.atomic import atomic_write
 from clsdp.config import PRESETS, ExperimentConfig, PresetName, apply_overrides
 from clsdp.methods import DEFAULT_METHOD, MethodName, MethodSpec, StageName, configure, get_method
 from clsdp.methods.spec import DataView
-from clsdp.runs.checkpoints import check_compatible, read_checkpoint_config
-from clsdp.runs.layout import latest_checkpoint, stage_run_dir
+from clsdp.runs.checkpoints import check_compatible, checkpoint_entry, read_checkpoint_config
+from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
 from clsdp.training.data import TrainingData, dataset_num_agents, dataset_object_pose_dim, open_training_data
 from clsdp.training.loop import Stage, make_accelerator, train
 from clsdp.training.stages import build_stage
@@ -114,13 +114,14 @@ def _agents(job: TrainJob, spec: MethodSpec, num_agents: int) -> list[int | None
     return [int(job.agent)]
 
 
-def _check_resume(job: TrainJob, run_dir: Path, cfg: ExperimentConfig) -> None:
+def _check_resume(job: TrainJob, run_dir: Path, cfg: ExperimentConfig, data: TrainingData) -> None:
     last = latest_checkpoint(run_dir)
     if job.resume and last is not None:
         found = read_checkpoint_config(last)[0]
         check_compatible(found, last, cfg.dims.num_agents, cfg.dims.action_dim)
         if found.method != cfg.method:
             raise TrainError(f"--resume: {last} is a {found.method!r} run, not {cfg.method!r}")
+        _check_same_data(last, data, job.dataset, f"delete {run_dir} to train it again (--resume)")
 
 
 def _previous_checkpoint(job: TrainJob, spec: MethodSpec, agent: int | None) -> Path | None:
@@ -133,6 +134,17 @@ def _previous_checkpoint(job: TrainJob, spec: MethodSpec, agent: int | None) -> 
     if ckpt is None:
         raise TrainError(f"no {previous} checkpoint under {run_dir}; train the {previous} stage first")
     return ckpt
+
+
+def _check_same_data(ckpt: Path | None, data: TrainingData, dataset: Path | None, remedy: str) -> None:
+    """Refuse to build on a checkpoint (resumed run, previous stage) trained on another dataset."""
+    if ckpt is None:
+        return
+    trained_on = checkpoint_entry(ckpt, DATASET_FINGERPRINT)
+    given = data.provenance.get(DATASET_FINGERPRINT)
+    if trained_on is not None and given is not None and trained_on != given:
+        raise TrainError(f"{ckpt} was trained on dataset {trained_on}, but --dataset {dataset} is {given} "
+                         f"(other demos): {remedy}")
 
 
 def _with_validation(stage: Stage, job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, data: TrainingData) -> Stage:
@@ -150,8 +162,10 @@ def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int
     """Train `job.stage` of one agent (or the joint policy); returns the run summary (also summary.json)."""
     data = open_training_data(job.dataset, spec.data_view, agent, cfg.dims, job.synthetic_samples, spec.dataset_keys)
     run_dir = stage_run_dir(job.out, spec, job.stage, agent)
-    _check_resume(job, run_dir, cfg)
-    stage = build_stage(job.stage, cfg, data.normalizer, _previous_checkpoint(job, spec, agent))
+    _check_resume(job, run_dir, cfg, data)
+    previous = _previous_checkpoint(job, spec, agent)
+    _check_same_data(previous, data, job.dataset, "train that stage again on this dataset")
+    stage = build_stage(job.stage, cfg, data.normalizer, previous)
     stage = dataclasses.replace(stage, extra_config={**stage.extra_config, **data.provenance})
     data = data.map(lambda ds: spec.prepare_data(job.stage, ds, stage.model))
     stage = _with_validation(stage, job, spec, cfg, data)
