@@ -13,6 +13,7 @@ from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
 from clsdp.runs.checkpoints import checkpoint_entry
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint
+from helpers.cli import train_error
 from helpers.demo_files import write_demo_file
 
 FAST = ["--agent", "0", "--steps", "1", "--batch-size", "2", "--warmup-steps", "0", "--checkpoint-every", "1",
@@ -44,14 +45,6 @@ def test_the_fingerprint_names_the_demos_not_the_folder_or_image_size(stores: di
     assert len(_fingerprint(stores["a"])) == 16
 
 
-def _error(argv: list[str]) -> str:
-    with pytest.raises(SystemExit) as exit_info:
-        main(argv)
-    message = str(exit_info.value.code)
-    assert message.startswith("clsdp train: error: ") and "\n" not in message, message
-    return message
-
-
 def test_training_records_the_fingerprint_and_refuses_to_resume_on_other_demos(stores: dict[str, Path],
                                                                              tmp_path: Path) -> None:
     run = tmp_path / "run"
@@ -60,7 +53,7 @@ def test_training_records_the_fingerprint_and_refuses_to_resume_on_other_demos(s
     stage_dir = run / "agent0" / "action-expert"
     first = latest_checkpoint(stage_dir)
     assert checkpoint_entry(first, DATASET_FINGERPRINT) == _fingerprint(stores["a"])
-    message = _error([*base, "--dataset", str(stores["b"]), "--resume", "--steps", "2"])
+    message = train_error([*base, "--dataset", str(stores["b"]), "--resume", "--steps", "2"])
     assert _fingerprint(stores["a"]) in message and _fingerprint(stores["b"]) in message and str(stage_dir) in message
     assert latest_checkpoint(stage_dir) == first, "nothing was trained"
     main([*base, "--dataset", str(stores["a_large"]), "--resume", "--steps", "2"])  # same demos: resumes
@@ -71,7 +64,7 @@ def test_stage_two_refuses_a_contextualizer_trained_on_other_demos(stores: dict[
     run = tmp_path / "run"
     base = ["--method", "clsdp", *FAST, "--out", str(run)]
     main(["train", "contextualizer", *base, "--dataset", str(stores["a"])])
-    message = _error(["train", "action-expert", *base, "--dataset", str(stores["b"])])
+    message = train_error(["train", "action-expert", *base, "--dataset", str(stores["b"])])
     assert "contextualizer" in message and "train that stage again" in message
     assert not (run / "agent0" / "action-expert" / "checkpoints").exists()
 

@@ -10,6 +10,7 @@ import pytest
 from clsdp.cli import main
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import normalizer_path
+from helpers.cli import train_error
 from helpers.demo_files import write_demo_file
 
 FAST = ["--method", "wo_cls", "--agent", "0", "--steps", "1", "--batch-size", "2", "--warmup-steps", "0",
@@ -23,14 +24,6 @@ def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = root / "dataset.zarr"
     build_dataset(BuildConfig(demos=(h5,), out=out, image_size=64, val_ratio=0.0))
     return out
-
-
-def _error(argv: list[str]) -> str:
-    with pytest.raises(SystemExit) as exit_info:
-        main(argv)
-    message = str(exit_info.value.code)
-    assert message.startswith("clsdp train: error: ") and "\n" not in message, message
-    return message
 
 
 def _broken(dataset: Path, tmp_path: Path, remove: str) -> Path:
@@ -49,7 +42,7 @@ def test_the_fixture_dataset_trains(dataset: Path, tmp_path: Path) -> None:
 @pytest.mark.parametrize("array", ["data/qpos", "data/action", "data/rgb/panda-0"])
 def test_a_missing_array_is_named(dataset: Path, tmp_path: Path, array: str) -> None:
     broken = _broken(dataset, tmp_path, array)
-    message = _error(["train", "action-expert", *FAST, "--dataset", str(broken), "--out", str(tmp_path / "run")])
+    message = train_error(["train", "action-expert", *FAST, "--dataset", str(broken), "--out", str(tmp_path / "run")])
     assert f"array {array} is missing" in message and str(broken) in message
     assert not (tmp_path / "run").exists()
 
@@ -59,24 +52,24 @@ def test_a_missing_normalizer_is_named(dataset: Path, tmp_path: Path) -> None:
     shutil.copytree(dataset, copy)
     normalizer = normalizer_path(copy, "panda-0")
     normalizer.unlink()
-    message = _error(["train", "action-expert", *FAST, "--dataset", str(copy), "--out", str(tmp_path / "run")])
+    message = train_error(["train", "action-expert", *FAST, "--dataset", str(copy), "--out", str(tmp_path / "run")])
     assert str(normalizer) in message and "normalizer missing" in message
     assert not (tmp_path / "run").exists()
 
 
 def test_a_bad_step_count_names_the_field(dataset: Path, tmp_path: Path) -> None:
     argv = ["train", "action-expert", *FAST, "--steps", "-5", "--dataset", str(dataset), "--out", str(tmp_path / "run")]
-    assert "TrainConfig.steps must be > 0, got -5" in _error(argv)
+    assert "TrainConfig.steps must be > 0, got -5" in train_error(argv)
     assert not (tmp_path / "run").exists()
 
 
 def test_a_missing_dataset_folder_is_named(tmp_path: Path) -> None:
     missing = tmp_path / "nowhere.zarr"
-    message = _error(["train", "action-expert", *FAST, "--dataset", str(missing), "--out", str(tmp_path / "run")])
+    message = train_error(["train", "action-expert", *FAST, "--dataset", str(missing), "--out", str(tmp_path / "run")])
     assert f"--dataset {missing}: no such folder" in message
     assert not (tmp_path / "run").exists()
 
 
 def test_a_stage_the_method_lacks_is_refused(tmp_path: Path) -> None:
-    message = _error(["train", "contextualizer", "--method", "wo_cls", "--synthetic", "--out", str(tmp_path / "run")])
+    message = train_error(["train", "contextualizer", "--method", "wo_cls", "--synthetic", "--out", str(tmp_path / "run")])
     assert "'wo_cls' has no contextualizer stage" in message
