@@ -10,7 +10,7 @@ second's (ties count half). A run is named by its training seed (the benchmark r
 results file) or else by its checkpoint. All runs of a task must share the evaluation seeds.
 
     clsdp report seeds --results docs/results/benchmark_cpu/LiftBarrier_clsdp.json \\
-        docs/results/benchmark_cpu_seed1 --out docs/results/liftbarrier_seeds
+        docs/results/benchmark_cpu_seed1 --out docs/results/training_seeds/LiftBarrier
 """
 
 from __future__ import annotations
