@@ -172,6 +172,24 @@ def test_a_cell_trained_on_other_demos_than_the_dataset_is_a_conflict(tmp_path: 
     assert (status.state, status.detail.split(": trained")[0]) == (CONFLICT, str(run_dir))
 
 
+def test_an_unreadable_dataset_is_built_again_and_checks_no_fingerprint(tmp_path: Path) -> None:
+    """A dataset folder that does not open (a killed build) is built again with --overwrite; a cell that
+    recorded a fingerprint is no conflict then, as there is no dataset to compare it with."""
+    config = load_config("smoke")
+    paths = BenchmarkPaths.of(config, tmp_path)
+    default = next(iter(config.method_specs()))
+    paths.dataset("LiftBarrier").mkdir(parents=True)
+    (paths.dataset("LiftBarrier") / ".zgroup").write_text('{"zarr_format": 2}')
+    _fake_results(paths.results_file("LiftBarrier", default.name), "LiftBarrier", default.name, 1,
+                  dataset_fingerprint="0000000000000000")
+    plan = make_plan(config, paths)
+    dataset = plan.status["LiftBarrier/dataset"]
+    assert plan.status[f"LiftBarrier/{default.name}/eval"].state == DONE
+    assert dataset.state == TODO and dataset.rebuild and dataset.detail.startswith("unreadable (")
+    (job,) = step_jobs(next(s for s in plan.steps if s.id == "LiftBarrier/dataset"), dataset, config, paths)
+    assert job.argv[-1] == "--overwrite"
+
+
 def test_a_further_training_seed_shares_the_data_and_keeps_its_runs_and_results_apart(tmp_path: Path) -> None:
     """--training-seed 1: the config's demos and dataset, its own runs, logs, results and report; the
     config's finished cell does not make the seed's cell done."""

@@ -272,39 +272,52 @@ def check_depth(config: BenchmarkConfig, recipe: TaskRecipe, paths: BenchmarkPat
     return Check(complete, f"{len(done)}/{recipe.demos} demos with depth", left=0.0 if complete else 1 - len(done) / recipe.demos)
 
 
-def check_dataset(config: BenchmarkConfig, recipe: TaskRecipe, paths: BenchmarkPaths,
-                  geometry: tuple[str, ...] = ()) -> Check:
-    """`geometry`: the methods still to train on this store that read geometry (it must hold it then)."""
-    path = paths.dataset(recipe.task)
+@dataclass(frozen=True)
+class FoundDataset:
+    """A task's dataset as found on disk: its store, or why it is unreadable (neither: not built yet)."""
+    store: DatasetStore | None = None
+    error: str = ""
+
+    @property
+    def fingerprint(self) -> str | None:
+        return self.store.fingerprint if self.store is not None else None
+
+
+def find_dataset(paths: BenchmarkPaths, task: str) -> FoundDataset:
+    """Open the task's dataset once, for both its check and its fingerprint."""
+    path = paths.dataset(task)
     if not path.exists():
+        return FoundDataset()
+    try:
+        return FoundDataset(DatasetStore.open(path))
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        return FoundDataset(error=str(error))
+
+
+def check_dataset(config: BenchmarkConfig, recipe: TaskRecipe, paths: BenchmarkPaths, found: FoundDataset,
+                  geometry: tuple[str, ...] = ()) -> Check:
+    """`found`: the dataset on disk; `geometry`: the methods still to train on it that read geometry."""
+    path = paths.dataset(recipe.task)
+    if found.error:
+        return Check(False, f"unreadable ({found.error}); built again", rebuild=True)
+    if found.store is None:
         source = "depth demos, --geometry" if geometry_methods(config) else "demos"
         return Check(False, f"from {recipe.demos} {source} at {recipe.image_size} px")
-    try:
-        meta = DatasetStore.open(path).meta
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        return Check(False, f"unreadable ({error}); built again", rebuild=True)
+    meta = found.store.meta
     if geometry and meta.geometry is None:
         return Check(False, conflict=f"{path} was built without --geometry, which {', '.join(geometry)} "
                      f"train{'s' * (len(geometry) == 1)} on: delete it to build it again from "
                      f"{paths.depth_dir(recipe.task)} with --geometry")
     want = {"demos": recipe.demos, "image size": recipe.image_size, "val ratio": recipe.val_ratio,
             "cameras": f"{config.camera_size}x{config.camera_size}"}
-    found = {"demos": len(meta.episodes), "image size": meta.image_size, "val ratio": meta.val_ratio,
+    built = {"demos": len(meta.episodes), "image size": meta.image_size, "val ratio": meta.val_ratio,
              "cameras": "x".join(map(str, meta.source_image_hw))}
-    wrong = [k for k in want if want[k] != found[k]]
+    wrong = [k for k in want if want[k] != built[k]]
     if wrong:
-        return Check(False, conflict=f"{path} was built with {wrong[0]} {found[wrong[0]]}, the recipe asks "
+        return Check(False, conflict=f"{path} was built with {wrong[0]} {built[wrong[0]]}, the recipe asks "
                      f"{want[wrong[0]]}: delete it to build it again")
     with_geometry = ", with geometry" if meta.geometry is not None else ""
     return Check(True, f"{len(meta.episodes)} episodes at {meta.image_size} px{with_geometry}", left=0.0)
-
-
-def dataset_fingerprint(paths: BenchmarkPaths, task: str) -> str | None:
-    """The fingerprint of the task's dataset on disk (None: not built yet, or unreadable)."""
-    try:
-        return DatasetStore.open(paths.dataset(task)).fingerprint
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
 
 
 def _other_demos(what: str, trained_on: object, fingerprint: str | None, paths: BenchmarkPaths, task: str) -> str:
@@ -423,7 +436,8 @@ def make_plan(config: BenchmarkConfig, paths: BenchmarkPaths) -> Plan:
     for recipe in config.tasks:
         task_steps = by_task[recipe.task]
         training_needed, geometry_needed = False, []
-        fingerprint = dataset_fingerprint(paths, recipe.task)
+        found = find_dataset(paths, recipe.task)
+        fingerprint = found.fingerprint
         for spec in config.method_specs():
             cell = [s for s in task_steps if s.method == spec.name]
             evaluation = cell[-1]
@@ -450,7 +464,7 @@ def make_plan(config: BenchmarkConfig, paths: BenchmarkPaths) -> Plan:
                     geometry_needed.append(spec.name)
                 needed = set(todo)
         data_steps = {s.kind: s for s in task_steps if s.kind in ("demos", "depth", "dataset")}
-        dataset = check_dataset(config, recipe, paths, tuple(geometry_needed))
+        dataset = check_dataset(config, recipe, paths, found, tuple(geometry_needed))
         plan.status[data_steps["dataset"].id] = _status(dataset, training_needed)
         source_needed = plan.status[data_steps["dataset"].id].state == TODO
         if "depth" in data_steps:  # the dataset is built from the depth files, which are rendered from the demos
