@@ -11,6 +11,7 @@ from transforms3d.quaternions import qmult
 
 from clsdp.envs.make import make_env
 from clsdp.envs.objects import CUBE_HALF_SIZE
+from clsdp.envs.registry import TASK_SPECS
 
 
 def place(env, actor, xyz, quat=(1.0, 0.0, 0.0, 0.0)):
@@ -69,9 +70,14 @@ def test_two_robots_stack_cube(make_task):
     gx, gy, _ = u.goal.pose.p[0].tolist()
     place(env, u.cubes[0], (gx, gy, CUBE_HALF_SIZE))
     place(env, u.cubes[1], (gx, gy + 0.01, 3 * CUBE_HALF_SIZE))
-    assert success(env)
+    assert success(env) and bool(u.evaluate()["success_original"][0])
     place(env, u.cubes[1], (gx, gy + 0.05, CUBE_HALF_SIZE))
-    assert not success(env)
+    assert not success(env) and not bool(u.evaluate()["success_original"][0])
+    # The stack held 2 cm above the table: RoboFactory's check does not ask A to lie on it.
+    place(env, u.cubes[0], (gx, gy, CUBE_HALF_SIZE + 0.02))
+    place(env, u.cubes[1], (gx, gy, 3 * CUBE_HALF_SIZE + 0.02))
+    info = u.evaluate()
+    assert bool(info["success_original"][0]) and not bool(info["success"][0])
 
 
 def test_three_robots_stack_cube(make_task):
@@ -80,9 +86,14 @@ def test_three_robots_stack_cube(make_task):
     gx, gy, _ = u.goal.pose.p[0].tolist()
     for level, cube in enumerate(u.cubes):
         place(env, cube, (gx, gy, (2 * level + 1) * CUBE_HALF_SIZE))
-    assert success(env)
+    assert success(env) and bool(u.evaluate()["success_original"][0])
     place(env, u.cubes[2], (gx + 0.3, gy, CUBE_HALF_SIZE))
-    assert not success(env)
+    assert not success(env) and not bool(u.evaluate()["success_original"][0])
+    # A 0.13 m from the goal, B and C leaning 3 cm towards it: RoboFactory checks only B's and C's distance.
+    for level, cube in enumerate(u.cubes):
+        place(env, cube, (gx + 0.13 - 0.03 * level, gy, (2 * level + 1) * CUBE_HALF_SIZE))
+    info = u.evaluate()
+    assert bool(info["success_original"][0]) and not bool(info["success"][0])
 
 
 def test_camera_alignment_needs_the_steak_in_front_of_the_lens(make_task):
@@ -113,3 +124,9 @@ def test_take_photo(make_task):
     place(env, u.camera, (camera_xyz[0], camera_xyz[1], camera_xyz[2] - 0.1))  # hovering 11 cm above
     info = u.evaluate()
     assert bool(info["button_reached"][0]) and not bool(info["button_pressed"][0]) and not success(env)
+
+
+@pytest.mark.parametrize("task", list(TASK_SPECS))
+def test_every_task_reports_robofactorys_check(make_task, task):
+    """Evaluation records `success_original` only from this key: a task without it would read 0 %."""
+    assert "success_original" in make_task(task).unwrapped.evaluate()

@@ -66,20 +66,28 @@ class StackCubesEnv(MultiArmTableEnv):
         info: dict[str, torch.Tensor] = {}
         names = [cube.name for cube in self.cubes]
         success = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        on_goal, released, stacked = [], [], []
         for i, cube in enumerate(self.cubes):
-            on_goal = torch.linalg.norm(cube.pose.p[:, :2] - goal_xy, dim=1) < self.GOAL_RADIUS
-            released = ~self.is_grasping(i, cube)
-            info[f"{names[i]}_over_goal"] = on_goal
-            info[f"{names[i]}_released"] = released
-            success &= on_goal & released
+            on_goal.append(torch.linalg.norm(cube.pose.p[:, :2] - goal_xy, dim=1) < self.GOAL_RADIUS)
+            released.append(~self.is_grasping(i, cube))
+            info[f"{names[i]}_over_goal"] = on_goal[i]
+            info[f"{names[i]}_released"] = released[i]
+            success &= on_goal[i] & released[i]
             if i > 0:
-                stacked = is_stacked(cube.pose.p, self.cubes[i - 1].pose.p)
-                info[f"{names[i]}_on_{names[i - 1]}"] = stacked
-                success &= stacked
+                stacked.append(is_stacked(cube.pose.p, self.cubes[i - 1].pose.p))
+                info[f"{names[i]}_on_{names[i - 1]}"] = stacked[-1]
+                success &= stacked[-1]
             else:
                 success &= (cube.pose.p[:, 2] - CUBE_HALF_SIZE).abs() < STACK_Z_TOLERANCE
         info["success"] = success
+        info["success_original"] = self.original_success(on_goal, released, stacked)
         return info
+
+    def original_success(self, on_goal: list[torch.Tensor], released: list[torch.Tensor],
+                         stacked: list[torch.Tensor]) -> torch.Tensor:
+        """RoboFactory's check (shared/design/robofactory-tasks.md) from the per-cube conditions:
+        `on_goal[i]`, `released[i]` (by its own arm) and `stacked[i - 1]` (cube i on cube i - 1)."""
+        raise NotImplementedError
 
 
 @register_env("TwoRobotsStackCube-rf", max_episode_steps=500)
@@ -106,6 +114,11 @@ class TwoRobotsStackCubeEnv(StackCubesEnv):
     CUBE_RANGES = (((-0.05, 0.05), (-0.20, -0.10)), ((-0.05, 0.05), (0.10, 0.20)))
     GOAL_X_RANGE = (0.05, 0.15)
     GOAL_RADIUS = 0.11
+
+    def original_success(self, on_goal: list[torch.Tensor], released: list[torch.Tensor],
+                         stacked: list[torch.Tensor]) -> torch.Tensor:
+        """B on A, A near the goal, both released; A need not lie on the table."""
+        return stacked[0] & on_goal[0] & released[0] & released[1]
 
 
 @register_env("ThreeRobotsStackCube-rf", max_episode_steps=800)
@@ -145,3 +158,10 @@ class ThreeRobotsStackCubeEnv(StackCubesEnv):
     )
     GOAL_X_RANGE = (-0.05, -0.05)
     GOAL_RADIUS = 0.12
+
+    def original_success(self, on_goal: list[torch.Tensor], released: list[torch.Tensor],
+                         stacked: list[torch.Tensor]) -> torch.Tensor:
+        """B on A and C on B, B and C near the goal (A unchecked), A and B released by their arms and C
+        checked against panda-0 (the original's slip), so C may still be in panda-2's hand."""
+        return stacked[0] & stacked[1] & on_goal[1] & on_goal[2] & released[0] & released[1] \
+            & ~self.is_grasping(0, self.cubes[2])
