@@ -160,3 +160,27 @@ def test_state_only_diagnostic_reads_at_run_time_the_poses_it_trained_on(tiny_ru
     settings = RolloutSettings(task="LiftBarrier", make_team=factory, camera_hw=CAMERA, max_steps=7)
     (result,) = evaluate(settings, eval_seeds(1), workers=1)
     assert result.length == 7
+
+
+class InfoEnv:
+    """A stand-in env whose every step reports `info` (no simulator)."""
+
+    instructions = ["lift the barrier"]
+
+    def __init__(self, info: dict) -> None:
+        self.info, self.unwrapped = info, self
+
+    def reset(self, seed: int, options: dict) -> tuple[dict, dict]:
+        return {}, {}
+
+    def step(self, action) -> tuple:
+        return {}, 0.0, False, False, self.info
+
+
+def test_a_task_that_does_not_report_robofactorys_check_is_refused_not_read_as_zero() -> None:
+    settings = RolloutSettings(task="LiftBarrier", make_team=None, max_steps=3)
+    team = ReplayTeam({agent_uid(i): np.zeros((3, ACTION_DIM)) for i in range(2)})
+    checks = {"success": torch.tensor([False]), "success_original": torch.tensor([True])}
+    assert run_episode(InfoEnv(checks), team, settings, seed=0).success_original_once
+    with pytest.raises(ValueError, match="LiftBarrier: its evaluate\\(\\) reports no success_original"):
+        run_episode(InfoEnv({"success": torch.tensor([False])}), team, settings, seed=0)

@@ -6,7 +6,8 @@ is success at any step (RoboFactory's metric); an episode ends at the task's max
 or `hold_after_success` steps after the first success, and `success_at_end` is success at that
 last step. Every boolean condition the task's `evaluate()` reports (success, RoboFactory's
 `success_original`, sub-conditions such as grasped or lifted) is tracked: `first_steps` holds the
-first step at which each held, so a failed episode still says how far the team got. Each
+first step at which each held, so a failed episode still says how far the team got; a task that
+reports no `success_original` is refused at the first step rather than read as 0 %. Each
 episode starts from a rebuilt scene (`reset_episode`: a reused PhysX scene remembers earlier
 episodes' contacts), diffusion noise comes from one generator per agent seeded by (seed, agent),
 and each worker runs one thread, so results depend only on the seeds, not on the worker count
@@ -105,6 +106,8 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
     while steps < limit:
         obs, _, _, _, info = env.step(team.act(env, obs, generators))
         steps += 1
+        if steps == 1:
+            require_success_checks(info, settings.task)
         success = bool(info["success"][0])
         if record:
             frames.append(tile_cameras(obs, cameras))
@@ -117,6 +120,18 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
         write_video(settings.video_dir / f"{task_spec(settings.task).name}_seed{seed}.mp4", frames)
     return EpisodeResult(seed, env.unwrapped.instructions[0], "success" in first_steps, success, steps,
                          "success_original" in first_steps, first_steps)
+
+
+REQUIRED_CHECKS: tuple[str, ...] = ("success", "success_original")
+"""The checks every task's `evaluate()` reports: ours and RoboFactory's original (docs/tasks.md)."""
+
+
+def require_success_checks(info: dict, task: str) -> None:
+    """Refuse a task whose step info lacks one of `REQUIRED_CHECKS`, which would otherwise read as 0 %."""
+    missing = [k for k in REQUIRED_CHECKS if k not in info]
+    if missing:
+        raise ValueError(f"task {task}: its evaluate() reports no {', '.join(missing)}; every task must report "
+                         f"{' and '.join(REQUIRED_CHECKS)} (docs/tasks.md)")
 
 
 def condition_flags(info: dict) -> dict[str, bool]:
