@@ -46,6 +46,8 @@ class TrainBenchArgs:
     repeats: int = 5
     num_agents: int = 2
     num_threads: int | None = 1
+    image_size: int | None = None
+    """Policy image side; default: the preset's (a benchmark recipe may set another)."""
     json: bool = False
     """Print only the JSON."""
 
@@ -56,7 +58,7 @@ def train_command(argv: list[str]) -> None:
 
     args = tyro.cli(TrainBenchArgs, args=argv, prog="clsdp bench train")
     result = run_bench(args.preset, args.batch_size, args.train_steps, args.warmup_steps, args.ddim_steps,
-                       args.repeats, args.num_agents, args.num_threads)
+                       args.repeats, args.num_agents, args.num_threads, args.image_size)
     if not args.json:
         table = Table(title=f"stage-2 training and inference, {args.preset} preset (medians)")
         table.add_column("figure")

@@ -45,17 +45,21 @@ def _train_step(agent: torch.nn.Module, batch: dict, opt: torch.optim.Optimizer)
 def run_bench(
     preset: str = "cpu", batch_size: int | None = None, train_steps: int = 7, warmup_steps: int = 2,
     ddim_steps: int = 10, repeats: int = 5, num_agents: int = 2, num_threads: int | None = None,
+    image_size: int | None = None,
 ) -> dict[str, Any]:
     """Stage-2 training samples/s and per-chunk inference ms (DDPM-K, DDIM-`ddim_steps`) for `preset`.
 
     Each figure is the median over `train_steps` / `repeats` timed calls; one chunk = one agent's
     window (batch 1): prior sample + all reverse steps. `num_threads` sets torch's intra-op threads
-    (on a small shared CPU, 1 thread avoids OpenMP oversubscription).
+    (on a small shared CPU, 1 thread avoids OpenMP oversubscription); `image_size` replaces the
+    preset's policy image side (a benchmark recipe's `image_size`).
     """
     if num_threads is not None:
         torch.set_num_threads(num_threads)
     spec = get_method(DEFAULT_METHOD)
-    cfg = configure(PRESETS[preset]().with_dims(num_agents=num_agents), spec.name)
+    base = PRESETS[preset]()
+    dims = {"num_agents": num_agents, "image_size": image_size or base.dims.image_size}
+    cfg = configure(base.with_dims(**dims), spec.name)
     batch_size = batch_size or cfg.stage2.batch_size
     ds = SyntheticAgentDataset(batch_size, cfg.dims)
     agent = spec.build(spec.policy_stage, cfg, ds.fit_normalizer()).model
@@ -78,6 +82,7 @@ def run_bench(
         "cpu": platform.processor() or platform.machine(),
         "torch_threads": torch.get_num_threads(),
         "batch_size": batch_size,
+        "image_size": cfg.dims.image_size,
         "train_samples_per_s": batch_size / step_s,
         "train_step_s": step_s,
         f"ddpm{k}_ms_per_chunk": chunk_ms("ddpm", k),
