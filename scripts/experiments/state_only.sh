@@ -1,20 +1,32 @@
 #!/usr/bin/env bash
 # The state-only diagnostic (docs/learning.md): own qpos + the objects' privileged poses instead of
-# the image, on the comparison's dataset (scripts/liftbarrier_cpu.sh), 2000 steps per agent side by
-# side, evaluated on the first 20 held-out seeds. Writes docs/learning/state_only/. ~10 min.
+# the image, STEPS per agent side by side, evaluated on the first EPISODES held-out seeds:
+#   bash scripts/experiments/state_only.sh [TASK]       (default LiftBarrier)
+# LiftBarrier reads the comparison's dataset (scripts/liftbarrier_cpu.sh), the other tasks the
+# benchmark's (`clsdp benchmark --config cpu`). Does a policy that sees the exact object poses learn
+# the task from these demos? If it does and the image policies do not, perception is the bottleneck.
+# Writes docs/learning/state_only/TASK_*. LiftBarrier: ~10 min.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-CLSDP=.venv/bin/clsdp
-DATA=${DATA:-outputs/liftbarrier_cpu/LiftBarrier.zarr}
-RUN=outputs/experiments/state_only
+CLSDP=${CLSDP:-.venv/bin/clsdp}
+TASK=${1:-LiftBarrier}
+if [ "$TASK" = LiftBarrier ]; then DEFAULT_DATA=outputs/liftbarrier_cpu/LiftBarrier.zarr
+else DEFAULT_DATA=outputs/benchmark_cpu/data/$TASK.zarr; fi
+DATA=${DATA:-$DEFAULT_DATA}
+STEPS=${STEPS:-2000}
+EPISODES=${EPISODES:-20}
+WORKERS=${WORKERS:-2}
+RUN=outputs/experiments/state_only/$TASK
 OUT=docs/learning/state_only
 export OMP_NUM_THREADS=1
 mkdir -p "$RUN" "$OUT"
-for agent in 0 1; do
-  $CLSDP train action-expert --method state_dp --dataset "$DATA" --out "$RUN" --agent "$agent" --steps 2000 \
+agents=$(.venv/bin/python -c "from clsdp.envs.registry import task_spec; print(task_spec('$TASK').num_agents)")
+for agent in $(seq 0 $((agents - 1))); do
+  $CLSDP train action-expert --method state_dp --dataset "$DATA" --out "$RUN" --agent "$agent" --steps "$STEPS" \
     --seed 0 --resume > "$RUN/agent$agent.log" 2>&1 &
 done
 wait
-[ -f "$OUT/LiftBarrier_state_dp.json" ] || $CLSDP eval --task LiftBarrier --method state_dp --checkpoint "$RUN" \
-  --episodes 20 --workers 2 --camera-height 128 --camera-width 128 --out "$OUT/LiftBarrier_state_dp.json" 2>&1 | tail -1
-$CLSDP diagnose curves --runs "$RUN" --out "$OUT/learning_curves"
+[ -f "$OUT/${TASK}_state_dp.json" ] || $CLSDP eval --task "$TASK" --method state_dp --checkpoint "$RUN" \
+  --episodes "$EPISODES" --workers "$WORKERS" --camera-height 128 --camera-width 128 \
+  --out "$OUT/${TASK}_state_dp.json" 2>&1 | tail -1
+$CLSDP diagnose curves --runs "$RUN" --out "$OUT/${TASK}_learning_curves"
