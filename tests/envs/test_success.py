@@ -38,6 +38,33 @@ def make_task():
         env.close()
 
 
+def close_gripper_on(env, agent: int, actor, steps: int = 4) -> dict:
+    """Put `actor` between `agent`'s open fingers, hold every arm still and close that agent's gripper."""
+    u = env.unwrapped
+    place(env, actor, u.tcp_position(agent)[0].tolist())
+    hold = {f"panda-{i}": np.append(a.robot.get_qpos()[0, :7].numpy(), -1.0 if i == agent else 1.0).astype(np.float32)
+            for i, a in enumerate(u.agent.agents)}
+    for _ in range(steps):
+        env.step(hold)
+    return u.evaluate()
+
+
+@pytest.mark.parametrize(("task", "agent", "actor", "others"), [
+    ("TwoRobotsStackCube", 0, "cubeA", ["cubeB"]),
+    ("ThreeRobotsStackCube", 1, "cubeB", ["cubeA", "cubeC"]),
+    ("PlaceFood", 0, "meat", []),
+])
+def test_grasp_conditions_report_which_object_its_arm_holds(make_task, task, agent, actor, others):
+    """`<object>_grasped` (its own arm holds it) is what the progress table shows between reaching and placing."""
+    env = make_task(task)
+    u = env.unwrapped
+    assert not any(bool(v[0]) for k, v in u.evaluate().items() if k.endswith("_grasped"))
+    target = u.meat if actor == "meat" else next(c for c in u.cubes if c.name == actor)
+    info = close_gripper_on(env, agent, target)
+    assert bool(info[f"{actor}_grasped"][0]) and not bool(info[f"{actor}_released"][0])
+    assert not any(bool(info[f"{name}_grasped"][0]) for name in others)
+
+
 def test_lift_barrier_level_lift_succeeds_cantilever_fails(make_task):
     env = make_task("LiftBarrier")
     u = env.unwrapped

@@ -74,5 +74,6 @@ class PlaceFoodEnv(MultiArmTableEnv):
             "success_original": in_pot,
             "meat_in_pot": in_pot,
             "meat_released": released,
+            "meat_grasped": ~released,
             "lid_lifted": lid_lifted,
         }

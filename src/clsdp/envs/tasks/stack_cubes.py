@@ -72,6 +72,7 @@ class StackCubesEnv(MultiArmTableEnv):
             released.append(~self.is_grasping(i, cube))
             info[f"{names[i]}_over_goal"] = on_goal[i]
             info[f"{names[i]}_released"] = released[i]
+            info[f"{names[i]}_grasped"] = ~released[i]
             success &= on_goal[i] & released[i]
             if i > 0:
                 stacked.append(is_stacked(cube.pose.p, self.cubes[i - 1].pose.p))
