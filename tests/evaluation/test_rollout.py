@@ -163,7 +163,7 @@ def test_state_only_diagnostic_reads_at_run_time_the_poses_it_trained_on(tiny_ru
 
 
 class InfoEnv:
-    """A stand-in env whose every step reports `info` (no simulator)."""
+    """A stand-in env whose reset and every step report `info` (no simulator)."""
 
     instructions = ["lift the barrier"]
 
@@ -171,7 +171,7 @@ class InfoEnv:
         self.info, self.unwrapped = info, self
 
     def reset(self, seed: int, options: dict) -> tuple[dict, dict]:
-        return {}, {}
+        return {}, self.info
 
     def step(self, action) -> tuple:
         return {}, 0.0, False, False, self.info

@@ -7,7 +7,7 @@ or `hold_after_success` steps after the first success, and `success_at_end` is s
 last step. Every boolean condition the task's `evaluate()` reports (success, RoboFactory's
 `success_original`, sub-conditions such as grasped or lifted) is tracked: `first_steps` holds the
 first step at which each held, so a failed episode still says how far the team got; a task that
-reports no `success_original` is refused at the first step rather than read as 0 %. Each
+reports no `success_original` is refused at reset rather than read as 0 %. Each
 episode starts from a rebuilt scene (`reset_episode`: a reused PhysX scene remembers earlier
 episodes' contacts), diffusion noise comes from one generator per agent seeded by (seed, agent),
 and each worker runs one thread, so results depend only on the seeds, not on the worker count
@@ -94,7 +94,8 @@ def agent_generators(seed: int, num_agents: int) -> list[torch.Generator]:
 
 def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResult:
     """One evaluation episode on an existing env and team."""
-    obs, _ = reset_episode(env, seed)
+    obs, info = reset_episode(env, seed)
+    require_success_checks(info, settings.task)  # ManiSkill's reset info holds evaluate()'s keys
     team.reset()
     generators = agent_generators(seed, team.num_agents)
     limit = settings.max_steps or task_spec(settings.task).max_episode_steps
@@ -106,8 +107,6 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
     while steps < limit:
         obs, _, _, _, info = env.step(team.act(env, obs, generators))
         steps += 1
-        if steps == 1:
-            require_success_checks(info, settings.task)
         success = bool(info["success"][0])
         if record:
             frames.append(tile_cameras(obs, cameras))
