@@ -11,6 +11,7 @@ from clsdp.benchmark.config import load_config
 from clsdp.benchmark.plan import BenchmarkPaths
 from clsdp.benchmark.readme import readme_section, section_markers
 from clsdp.benchmark.timeline import Timeline
+from clsdp.envs.registry import task_spec
 
 REPORT = """# CLS-DP evaluation report
 
@@ -58,6 +59,7 @@ def test_readme_section_quotes_the_tables_and_the_hours_and_is_idempotent(tmp_pa
     assert "### Table III: parameter efficiency" in text and "not quoted" not in text
     task = load_config("smoke").tasks[0].task
     assert f"| {task} | 1.00 |" in text  # demos + eval; the report step is not a task's
+    assert f"| 12 (the task's is {task_spec(task).max_episode_steps}) |" in text  # the smoke recipe's horizon
     benchmark_command(argv)
     assert readme.read_text() == text
 

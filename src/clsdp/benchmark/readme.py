@@ -10,9 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from clsdp.atomic import atomic_write
-from clsdp.benchmark.config import BenchmarkConfig
+from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe
 from clsdp.benchmark.plan import REPORT_STEP, BenchmarkPaths
 from clsdp.benchmark.timeline import Timeline
+from clsdp.envs.registry import task_spec
 
 REPORT_SECTIONS = ("## Table II", "## Table III")
 """Headings (prefixes) of the report sections the README quotes."""
@@ -60,11 +61,21 @@ def readme_section(config: BenchmarkConfig, paths: BenchmarkPaths) -> str:
     hours = task_hours(paths)
     lines = [start, "", f"From [{report_md}]({report_md}) and [{paths.timeline}]({paths.timeline}).", ""]
     lines += _report_sections(report_md)
-    lines += ["", "### Hours per task on this machine", "", "| task | hours (measured) | recipe |", "|---|---|---|"]
+    lines += ["", "### Hours per task on this machine", "",
+              "| task | hours (measured) | recipe | episode horizon (steps) |", "|---|---|---|---|"]
     for recipe in config.tasks:
         spent = f"{hours[recipe.task]:.2f}" if recipe.task in hours else "not run"
-        lines.append(f"| {recipe.task} | {spent} | {'tuned' if recipe.tuned else 'untuned first guess'} |")
+        tuned = "tuned" if recipe.tuned else "untuned first guess"
+        lines.append(f"| {recipe.task} | {spent} | {tuned} | {_horizon_cell(recipe)} |")
     return "\n".join([*lines, "", end])
+
+
+def _horizon_cell(recipe: TaskRecipe) -> str:
+    """The evaluation's episode length, and the task's own where the recipe shortens it."""
+    own = task_spec(recipe.task).max_episode_steps
+    if recipe.episode_horizon() == own:
+        return f"{own} (the task's)"
+    return f"{recipe.episode_horizon()} (the task's is {own})"
 
 
 def update_readme(readme: Path, config: BenchmarkConfig, paths: BenchmarkPaths) -> None:
