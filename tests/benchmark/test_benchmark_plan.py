@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
+import statistics
 from datetime import datetime
 from pathlib import Path
 
@@ -250,18 +251,35 @@ def test_the_cost_model_is_the_liftbarrier_timelines() -> None:
     lines = (REPO / "docs" / "results" / "liftbarrier_cpu" / "timeline.txt").read_text().splitlines()
     stamps = [datetime.strptime(line.split()[0], "%Y-%m-%dT%H:%M:%SZ") for line in lines]
     took = [(b - a).total_seconds() for a, b in zip(stamps, stamps[1:], strict=False)]
-    demos, dataset, wo_train, wo_eval, _, s2, cls_eval, joint, joint_eval = took[:9]
+    demos, dataset, wo_train, _, _, s2, _, joint, _ = took[:9]
     assert lines[13].endswith("CLS-DP: stage 1 (both agents)") and lines[14].endswith("CLS-DP: stage 2 (both agents)")
     s1 = took[13]
     frames = 100 * 114.66 * 2
     model = CostModel()
     expected = {"demo_agent_step": demos / frames, "dataset_agent_frame": dataset / frames, "stage1_step": s1 / 2000,
-                "stage2_step": (wo_train + s2) / 2 / 8000, "joint_step_agent": joint / 8000 / 2,
-                "eval_agent_step": (wo_eval + cls_eval + joint_eval) / 3 / (100 * 500 * 2)}
+                "stage2_step": (wo_train + s2) / 2 / 8000, "joint_step_agent": joint / 8000 / 2}
     for name, value in expected.items():
         assert getattr(model, name) == pytest.approx(value, rel=0.01), name
     expert = json.loads((REPO / "docs" / "expert_report.json").read_text())["tasks"][0]
     assert (expert["task"], round(expert["mean_steps_successful"], 2)) == ("LiftBarrier", 114.66)
+
+
+def test_the_eval_cost_is_the_benchmark_cells_median_per_executed_agent_step() -> None:
+    """cost.py's eval constant: the six-task benchmark's evaluations up to 2026-12-19T00:46:47Z (the
+    last of each cell), seconds over the results file's summed episode lengths x agents. The median
+    keeps it when a later run rewrites one cell's results file."""
+    results = REPO / "docs" / "results" / "benchmark_cpu"
+    seconds: dict[str, float] = {}
+    for line in (results / "timeline.txt").read_text().splitlines():
+        stamp, event, label, *rest = line.split()
+        if event == "done" and label.endswith("/eval") and stamp <= "2026-12-19T00:46:47Z":
+            seconds[label.removesuffix("/eval")] = float(rest[0].removesuffix("s"))
+    assert len(seconds) == 16
+    per_step = []
+    for cell, took in seconds.items():
+        data = json.loads((results / f"{cell.replace('/', '_')}.json").read_text())
+        per_step.append(took / (sum(e["length"] for e in data["episodes"]) * data["num_agents"]))
+    assert CostModel().eval_agent_step == pytest.approx(statistics.median(per_step), rel=0.1)
 
 
 def test_the_timeline_counts_every_ended_attempt(tmp_path: Path) -> None:

@@ -1,4 +1,4 @@
-"""How long a step should take: a per-step model calibrated on one measured LiftBarrier run.
+"""How long a step should take: a per-step model calibrated on measured runs of this CPU.
 
 The constants come from the first run in docs/results/liftbarrier_cpu/timeline.txt
 (`scripts/liftbarrier_cpu.sh`, 2026-12-14, this 2-core CPU, 128 x 128 cameras, 64 px policy
@@ -9,9 +9,6 @@ images, the cpu preset, 2 workers; each duration is the gap to the next stamp):
     w/o CLS   1269 s  stage 2, 8000 steps, both agents side by side (one process and core each)
     CLS-DP    1082 s  stage 2, 8000 steps, both agents side by side
     DP        1151 s  the joint policy, 8000 steps, one process with two threads
-    eval       446, 302, 531 s  (w/o CLS, CLS-DP, DP) for 100 episodes of horizon 500, 2 workers;
-               these include the script's 10-episode open-loop diagnosis, which the benchmark
-               does not run, so evaluation estimates are a little high
 
 and, from the file's second run (2026-12-15, after the prior's fusion became joint self-attention
 over [query; text; image], issue 11; the first run's 330 s is the older, cheaper prior's):
@@ -22,8 +19,13 @@ giving the per-unit costs below. A step's estimate multiplies them by its size: 
 depth re-render and the dataset by demos x expert steps x agents (the expert's mean length from
 the task's demo manifest once recorded, else docs/expert_report.json, else a quarter of the
 horizon); a decentralized stage by its steps x the waves of agents (ceil(agents / workers), one
-core each); the joint policy by its steps x agents; an evaluation by episodes x horizon x agents
-(LiftBarrier's mix of short successes and full-length failures is inside the constant).
+core each); the joint policy by its steps x agents; an evaluation by episodes x horizon x agents,
+an upper bound: a failing episode runs to the horizon, a success ends sooner.
+
+The evaluation's cost per executed agent-step comes from the six-task benchmark's first 16 cells
+(docs/results/benchmark_cpu/timeline.txt, 2026-12-15 to 12-19, 2 workers, 2-agent tasks): each
+evaluation's seconds over its results file's summed episode lengths x agents. They range from
+0.0096 (DP3 XYZ on LiftBarrier) to 0.0205 s (LargeDP on PlaceFood); the median is 0.0139 s.
 
 The depth re-render and the other methods' training steps are scaled from those constants by
 ratios of runs made side by side on the same CPU:
@@ -100,8 +102,8 @@ class CostModel:
     """One agent's stage-2 step on one core: (1269 + 1082) / 2 / 8000."""
     joint_step_agent: float = 0.0719
     """A joint policy's step per agent, all cores: 1151 / 8000 / 2."""
-    eval_agent_step: float = 0.00426
-    """Per agent and step of the horizon of an evaluation episode (2 workers): mean(446, 302, 531) / (100 x 500 x 2)."""
+    eval_agent_step: float = 0.0139
+    """Per agent and executed step of an evaluation episode (2 workers): the benchmark cells' median."""
     report: float = 10.0
     train_step_ratio: dict[str, float] = field(default_factory=lambda: dict(train_step_ratios()))
     """Method -> its training step over its baseline's (`STEP_COSTS`; 1 for a method not listed)."""

@@ -50,5 +50,6 @@ def format_plan(plan: Plan) -> str:
     n, done, est, left, meas = (sum(t[i] for t in per_task.values()) for i in range(5))
     lines.append(f"{'all':<22}{n:>6}{done:>6}{_hours(est):>9}{_hours(left):>9}{_hours(meas):>9}")
     lines.append("\nest. h: the whole step; left h: what the model gives for the steps still to do (resumed ones "
-                 "from their progress); meas. h: the timeline's ended attempts.")
+                 "from their progress); meas. h: the timeline's ended attempts. An evaluation's estimate is its upper "
+                 "bound, every episode to the horizon.")
     return "\n".join(lines)
