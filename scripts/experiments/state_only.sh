@@ -19,11 +19,13 @@ WORKERS=${WORKERS:-2}
 RUN=outputs/experiments/state_only/$TASK
 OUT=docs/learning/state_only
 export OMP_NUM_THREADS=1
+agents=$($CLSDP tasks | awk -v task="$TASK" '$1 == task {print $3}')
+[ -n "$agents" ] || { echo "state_only.sh: unknown task '$TASK' (see \`clsdp tasks\`)" >&2; exit 2; }
 mkdir -p "$RUN" "$OUT"
-agents=$(.venv/bin/python -c "from clsdp.envs.registry import task_spec; print(task_spec('$TASK').num_agents)")
-for agent in $(seq 0 $((agents - 1))); do
+for agent in $(seq 0 $((agents - 1))); do  # WORKERS agents at a time, one core each
   $CLSDP train action-expert --method state_dp --dataset "$DATA" --out "$RUN" --agent "$agent" --steps "$STEPS" \
     --seed 0 --resume > "$RUN/agent$agent.log" 2>&1 &
+  if (( (agent + 1) % WORKERS == 0 )); then wait; fi
 done
 wait
 [ -f "$OUT/${TASK}_state_dp.json" ] || $CLSDP eval --task "$TASK" --method state_dp --checkpoint "$RUN" \
