@@ -5,7 +5,8 @@
 # LiftBarrier reads the comparison's dataset (scripts/liftbarrier_cpu.sh), the other tasks the
 # benchmark's (`clsdp benchmark --config cpu`). Does a policy that sees the exact object poses learn
 # the task from these demos? If it does and the image policies do not, perception is the bottleneck.
-# Writes docs/learning/state_only/TASK_*. LiftBarrier: ~10 min.
+# Writes docs/learning/state_only/TASK_* (TASK${TAG}_* with TAG set, e.g. TAG=_16k STEPS=16000: a
+# variant beside the first run, in its own run folder). LiftBarrier: ~10 min.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 CLSDP=${CLSDP:-.venv/bin/clsdp}
@@ -16,7 +17,8 @@ DATA=${DATA:-$DEFAULT_DATA}
 STEPS=${STEPS:-2000}
 EPISODES=${EPISODES:-20}
 WORKERS=${WORKERS:-2}
-RUN=outputs/experiments/state_only/$TASK
+TAG=${TAG:-}
+RUN=outputs/experiments/state_only/$TASK$TAG
 OUT=docs/learning/state_only
 export OMP_NUM_THREADS=1
 agents=$($CLSDP tasks | awk -v task="$TASK" '$1 == task {print $3}')
@@ -28,7 +30,7 @@ for agent in $(seq 0 $((agents - 1))); do  # WORKERS agents at a time, one core 
   if (( (agent + 1) % WORKERS == 0 )); then wait; fi
 done
 wait
-[ -f "$OUT/${TASK}_state_dp.json" ] || $CLSDP eval --task "$TASK" --method state_dp --checkpoint "$RUN" \
+[ -f "$OUT/${TASK}${TAG}_state_dp.json" ] || $CLSDP eval --task "$TASK" --method state_dp --checkpoint "$RUN" \
   --episodes "$EPISODES" --workers "$WORKERS" --camera-height 128 --camera-width 128 \
-  --out "$OUT/${TASK}_state_dp.json" 2>&1 | tail -1
-$CLSDP diagnose curves --runs "$RUN" --out "$OUT/${TASK}_learning_curves"
+  --out "$OUT/${TASK}${TAG}_state_dp.json" 2>&1 | tail -1
+$CLSDP diagnose curves --runs "$RUN" --out "$OUT/${TASK}${TAG}_learning_curves"
