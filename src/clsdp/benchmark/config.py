@@ -119,6 +119,9 @@ class BenchmarkConfig:
     """One results file per cell, <task>_<method>.json, and timeline.txt (default docs/results/benchmark_<name>)."""
     report: str = ""
     """Report prefix: <report>.md/.json/.png (default docs/results/benchmark_<name>_report)."""
+    demos_from: str = ""
+    """Another benchmark (a committed name or a .json path) whose demos this one reads, read-only: a
+    recipe variant on the same demos. They are made there; "" = this benchmark records its own."""
     schema: str = SCHEMA
     source: str = field(default="<config>", compare=False)
     """The file it was read from."""
@@ -278,6 +281,11 @@ def check_config(config: BenchmarkConfig) -> None:
         for name in config.methods:
             if get_method(name).diagnostic:
                 raise ValueError(f"methods: {name!r} is a diagnostic (it reads simulator state); reports refuse it")
+    if config.demos_from:
+        source = load_config(config.demos_from)  # BenchmarkConfigError names its file
+        if source.camera_size != config.camera_size:
+            raise ValueError(f"demos_from: benchmark {config.demos_from!r} records {source.camera_size}x"
+                             f"{source.camera_size} cameras, this one asks {config.camera_size}")
     if any(e < 0 for e in config.video_episodes):
         raise ValueError("video_episodes: episode indices must be >= 0")
     seen: set[str] = set()

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe
+from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe, load_config
 from clsdp.constants import GEOMETRY_OBS_KEYS
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import task_spec
@@ -66,6 +66,8 @@ class BenchmarkPaths:
     """<report>.md / .json / .png."""
     run_suffix: str = ""
     """"" for the config's training seed; "_seed<N>" for a further training (`of(..., training_seed=N)`)."""
+    demos_root: Path | None = None
+    """Where the demos are when they come from another benchmark (`demos_from`); None: <output_root>/demos."""
 
     @classmethod
     def of(cls, config: BenchmarkConfig, root: Path = Path("."), training_seed: int | None = None) -> BenchmarkPaths:
@@ -74,12 +76,13 @@ class BenchmarkPaths:
         and report in <results_dir>_seed<N> / <report>_seed<N>."""
         suffix = "" if training_seed is None or training_seed == config.seed else f"_seed{training_seed}"
         root = Path(root)
+        demos_root = root / load_config(config.demos_from).output_root / "demos" if config.demos_from else None
         return cls(root / config.output_root, root / f"{config.results_dir}{suffix}", root / f"{config.report}{suffix}",
-                   suffix)
+                   suffix, demos_root)
 
     @property
     def demos_out(self) -> Path:
-        return self.output_root / "demos"
+        return self.demos_root or self.output_root / "demos"
 
     def demo_dir(self, task: str) -> Path:
         return self.demos_out / task
@@ -211,6 +214,8 @@ def check_demos(config: BenchmarkConfig, recipe: TaskRecipe, paths: BenchmarkPat
     detail = f"{have}/{recipe.demos} demos"
     manifest_path = task_dir / "manifest.json"
     if not manifest_path.is_file():
+        if config.demos_from:
+            return Check(False, detail, conflict=_borrowed_demos(config, recipe, task_dir))
         return Check(False, detail, left=1 - have / recipe.demos)
     try:
         manifest = json.loads(manifest_path.read_text())
@@ -222,11 +227,23 @@ def check_demos(config: BenchmarkConfig, recipe: TaskRecipe, paths: BenchmarkPat
         return Check(False, detail, conflict=f"{task_dir} was recorded with {camera[0]}x{camera[1]} cameras, the "
                      f"benchmark asks {size}x{size}: delete it (or its manifest.json) to record again")
     if len(kept) > recipe.demos:
+        if config.demos_from:
+            return Check(False, detail, conflict=f"{task_dir} (benchmark {config.demos_from!r}, read-only here) holds "
+                         f"{len(kept)} demos, the recipe asks {recipe.demos}: ask the same number")
         return Check(False, detail, conflict=f"{task_dir} holds {len(kept)} demos, the recipe asks {recipe.demos}: "
                      "delete it to record again")
     present = [s for s in kept if demo_path(task_dir, s).exists() and demo_path(task_dir, s).with_suffix(".json").exists()]
     complete = len(kept) == recipe.demos and len(present) == len(kept)
+    if config.demos_from and not complete:
+        return Check(False, detail, conflict=_borrowed_demos(config, recipe, task_dir))
     return Check(complete, f"{recipe.demos} demos" if complete else detail, left=0.0 if complete else 1 - have / recipe.demos)
+
+
+def _borrowed_demos(config: BenchmarkConfig, recipe: TaskRecipe, task_dir: Path) -> str:
+    """The conflict of demos that come from another benchmark and are not all there (they are made there)."""
+    return (f"the demos come from benchmark {config.demos_from!r} ({task_dir}), read-only here, and are incomplete: "
+            f"make them there (`clsdp benchmark --config {config.demos_from} --tasks {recipe.task}`) with "
+            f"{recipe.demos} demos")
 
 
 def _manifest_seeds(task_dir: Path) -> list[int] | None:
