@@ -129,3 +129,15 @@ def test_latent_from_the_prior_mean_removes_the_sampling_noise(store: Path, tiny
     with torch.no_grad():
         mu, _ = prior(batch["observation.image"][:, -1], batch["instruction"])
     assert torch.allclose(mean, mu) and not torch.allclose(sampled, mu)
+
+
+def test_latent_from_zero_deploys_z_equal_to_zero(store: Path, tiny_cfg: ExperimentConfig) -> None:
+    from torch.utils.data import default_collate
+
+    from clsdp.models.action_expert import ActionExpert, CLSDPAgent
+
+    ds, normalizer = make_dataset(store, 0, tiny_cfg.dims)
+    agent = CLSDPAgent(ActionExpert(tiny_cfg.action_expert, normalizer), ContextualizerPrior(tiny_cfg.contextualizer)).eval()
+    agent.latent_from = "zero"
+    z = agent.sample_latent(default_collate([ds[0], ds[5]]), torch.Generator().manual_seed(0))
+    assert z.shape == (2, tiny_cfg.contextualizer.latent_dim) and not z.any()

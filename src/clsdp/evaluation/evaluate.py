@@ -23,6 +23,7 @@ from clsdp.envs.registry import task_spec
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.evaluation.rollout import RolloutSettings, evaluate
 from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, get_method
+from clsdp.models.action_expert import LatentFrom
 from clsdp.provenance import args_config, git_commit
 from clsdp.runs.team import TeamLoader, check_camera
 from clsdp.seeds import check_demo_seeds, eval_seeds
@@ -48,8 +49,8 @@ class EvalArgs:
     sampler: str | None = None
     """ddpm (default: the checkpoint's) or ddim."""
     num_inference_steps: int | None = None
-    latent_from: Literal["sample", "mean"] = "sample"
-    """CLS-DP: z sampled from each agent's prior (the method), or the prior's mean (an analysis)."""
+    latent_from: LatentFrom = "sample"
+    """CLS-DP: z sampled from each agent's prior (the method), the prior's mean, or z = 0 (analyses)."""
     camera_height: int = 240
     """Must match the demos the policy was trained on."""
     camera_width: int = 320

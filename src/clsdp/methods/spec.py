@@ -28,7 +28,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar
 
 from torch import nn
 from torch.utils.data import Dataset
@@ -38,6 +38,7 @@ from clsdp.constants import LOCAL_OBS_KEYS
 from clsdp.data.dataset import Split
 from clsdp.data.windows import WindowSource
 from clsdp.methods.team import AllViewsTeam, CentralizedTeam, DecentralizedTeam, Team
+from clsdp.models.action_expert import LatentFrom
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.normalizer import Normalizer
 
@@ -86,8 +87,8 @@ class DeploySettings:
 
     sampler: str | None = None
     num_inference_steps: int | None = None
-    latent_from: Literal["sample", "mean"] = "sample"
-    """Latent methods: z sampled from the prior (the method) or its mean (an analysis)."""
+    latent_from: LatentFrom = "sample"
+    """Latent methods: z sampled from the prior (the method), its mean or zeros (analyses)."""
 
 
 class MethodSpec(ABC):

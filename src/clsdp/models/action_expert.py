@@ -33,6 +33,10 @@ from clsdp.models.encoders import ImageFeatureEncoder
 from clsdp.models.unet import ConditionalUnet1D
 from clsdp.normalizer import Normalizer
 
+LatentFrom = Literal["sample", "mean", "zero"]
+"""Where a deployed CLS-DP agent's z comes from: a prior sample (the method), the prior's mean, or
+z = 0 (analyses of how much the policy relies on z)."""
+
 
 def make_noise_scheduler(cfg: DiffusionConfig, sampler: str | None = None) -> DDPMScheduler | DDIMScheduler:
     """A diffusers DDPM or DDIM scheduler keyed by config strings."""
@@ -151,8 +155,7 @@ class CLSDPAgent(nn.Module):
             raise ValueError("a prior is needed exactly when ActionExpertConfig.use_latent is True")
         self.expert = expert
         self.prior = prior
-        self.latent_from: Literal["sample", "mean"] = "sample"
-        """Deployment: z sampled from the prior (the method), or its mean (an analysis of the sampling noise)."""
+        self.latent_from: LatentFrom = "sample"
         if prior is not None:
             prior.requires_grad_(False)
 
@@ -164,7 +167,7 @@ class CLSDPAgent(nn.Module):
         return self
 
     def sample_latent(self, batch: dict, generator: torch.Generator | None = None) -> torch.Tensor | None:
-        """z ~ p(z | own current image, instruction): (B, Z), or None.
+        """z ~ p(z | own current image, instruction): (B, Z), or None; its mean or zeros as `latent_from` says.
 
         The prior is frozen (no gradient reaches its weights, the stop-gradient of stage 2), but z
         stays differentiable in the input image, which input attribution needs. A batch that
@@ -177,6 +180,8 @@ class CLSDPAgent(nn.Module):
             mu, log_std = batch[PRIOR_MEAN], batch[PRIOR_LOG_STD]
         else:
             mu, log_std = self.prior(batch[OBS_IMAGE][:, -1], batch[INSTRUCTION])
+        if self.latent_from == "zero":
+            return torch.zeros_like(mu)
         return mu if self.latent_from == "mean" else sample_gaussian(mu, log_std, generator)
 
     def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
