@@ -176,12 +176,13 @@ class CLSDPAgent(nn.Module):
         """
         if self.prior is None:
             return None
+        if self.latent_from == "zero":  # the prior is not run: its output would be thrown away
+            image = batch[OBS_IMAGE]
+            return image.new_zeros(image.shape[0], self.expert.config.latent_dim)
         if PRIOR_MEAN in batch:
             mu, log_std = batch[PRIOR_MEAN], batch[PRIOR_LOG_STD]
         else:
             mu, log_std = self.prior(batch[OBS_IMAGE][:, -1], batch[INSTRUCTION])
-        if self.latent_from == "zero":
-            return torch.zeros_like(mu)
         return mu if self.latent_from == "mean" else sample_gaussian(mu, log_std, generator)
 
     def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
