@@ -15,7 +15,7 @@ from clsdp.config import ExperimentConfig, apply_overrides
 from clsdp.constants import PRIOR_LOG_STD, PRIOR_MEAN
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
-from clsdp.diagnostics.measure import OpenLoopArgs, parse_sampler, run_open_loop
+from clsdp.diagnostics.measure import OpenLoopArgs, apply_latent_from, parse_sampler, run_open_loop
 from clsdp.diagnostics.open_loop import open_loop_error, window_errors
 from clsdp.methods import configure
 from clsdp.methods.prior_cache import PriorCachedDataset
@@ -95,6 +95,12 @@ def test_training_logs_validation_loss_and_open_loop_error(store: Path, tiny_cfg
     again = json.loads((tmp_path / "again" / "open_loop.json").read_text())
     assert again["policies"] == report["policies"]
 
+    # A policy without a latent measures as it is and says that --latent-from was ignored.
+    zero = run_open_loop(OpenLoopArgs(checkpoint=tmp_path, dataset=store, latent_from="zero", out=tmp_path / "zero"))
+    assert zero["notes"] == {"agent0": "no latent: ignored --latent-from zero"}
+    assert "--latent-from zero" in zero["command"] and zero["config"]["latent_from"] == "zero"
+    assert zero["policies"]["agent0"]["default/val"] == report["policies"]["agent0"]["default/val"]
+
 
 def test_sampler_specs_are_parsed_with_clear_errors() -> None:
     assert parse_sampler("ddim:10") == {"sampler": "ddim", "num_inference_steps": 10}
@@ -141,3 +147,14 @@ def test_latent_from_zero_deploys_z_equal_to_zero(store: Path, tiny_cfg: Experim
     agent.latent_from = "zero"
     z = agent.sample_latent(default_collate([ds[0], ds[5]]), torch.Generator().manual_seed(0))
     assert z.shape == (2, tiny_cfg.contextualizer.latent_dim) and not z.any()
+
+
+def test_open_loop_check_deploys_z_as_asked(store: Path, tiny_cfg: ExperimentConfig) -> None:
+    from clsdp.models.action_expert import ActionExpert, CLSDPAgent
+
+    _, normalizer = make_dataset(store, 0, tiny_cfg.dims)
+    agent = CLSDPAgent(ActionExpert(tiny_cfg.action_expert, normalizer), ContextualizerPrior(tiny_cfg.contextualizer))
+    assert apply_latent_from(agent, "zero") is None and agent.latent_from == "zero"
+    assert apply_latent_from(agent, "sample") is None and agent.latent_from == "sample"
+    assert apply_latent_from(torch.nn.Linear(2, 2), "mean") == "no latent: ignored --latent-from mean"
+    assert apply_latent_from(torch.nn.Linear(2, 2), "sample") is None

@@ -5,7 +5,9 @@
 
 For each deployed policy of the run (agent<i>/ or joint/), each sampler (`ddpm`, `ddim:<steps>`
 or `default` = the checkpoint's deployment sampler; a method that is not a diffusion model runs
-its default only, and the report's `notes` say so) and each split (train, val) of the windows
+its default only, and the report's `notes` say so), with z as deployed (`--latent-from`, as
+`clsdp eval`'s: `zero` measures how much a latent policy's fit relies on z; a policy without a
+latent ignores it, and the notes say so) and each split (train, val) of the windows
 its method trained on (`clsdp.diagnostics.policies`), prints the median / p90 max-joint error
 (radians, executed slice) over windows taken every n_action_steps, and writes `open_loop.json`
 plus `open_loop_<policy>.png` (predicted vs recorded arm-joint targets over one validation
@@ -25,9 +27,12 @@ import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
+from torch import nn
+
 from clsdp.atomic import atomic_write
 from clsdp.data.store import DatasetStore
 from clsdp.methods import MethodSpec
+from clsdp.models.action_expert import CLSDPAgent, LatentFrom
 from clsdp.provenance import PROGRAM, args_config, git_commit
 
 
@@ -42,6 +47,8 @@ class OpenLoopArgs:
     samplers: tuple[str, ...] = ("default",)
     """`default` (the checkpoint's), `ddpm`, or `ddim:<steps>` (a method that is not a diffusion model:
     `default` only, whatever is asked)."""
+    latent_from: LatentFrom = "sample"
+    """z of a latent policy: a sample of its prior, the prior's mean, or zero (an analysis)."""
     episodes: int = 4
     """Episodes of each split (the first ones)."""
     seed: int = 0
@@ -72,10 +79,19 @@ def policy_samplers(spec: MethodSpec, samplers: tuple[str, ...]) -> tuple[tuple[
     return ("default",), note
 
 
+def apply_latent_from(model: nn.Module, latent_from: LatentFrom) -> str | None:
+    """Deploy z of a latent policy as `latent_from` says; a note when the policy has no latent to set."""
+    if isinstance(model, CLSDPAgent) and model.prior is not None:
+        model.latent_from = latent_from
+        return None
+    return None if latent_from == "sample" else f"no latent: ignored --latent-from {latent_from}"
+
+
 def open_loop_command_line(args: OpenLoopArgs, out: Path) -> str:
     """The `clsdp diagnose open-loop` command line that writes this report again."""
+    latent = ["--latent-from", args.latent_from] if args.latent_from != "sample" else []
     return shlex.join([PROGRAM, "diagnose", "open-loop", "--checkpoint", str(args.checkpoint), "--dataset",
-                       str(args.dataset), "--samplers", *args.samplers, "--episodes", str(args.episodes),
+                       str(args.dataset), "--samplers", *args.samplers, *latent, "--episodes", str(args.episodes),
                        "--seed", str(args.seed), "--out", str(out)])
 
 
@@ -95,10 +111,11 @@ def run_open_loop(args: OpenLoopArgs) -> dict:
                     "policies": {}, "notes": {}}
     for policy in policies_with_windows(args.checkpoint, args.dataset):
         name, dims = policy.name, policy.dims
-        samplers, note = policy_samplers(policy.spec, args.samplers)
-        if note:
-            print(f"{name:>8}: {note}")
-            report["notes"][name] = note
+        samplers, sampler_note = policy_samplers(policy.spec, args.samplers)
+        notes = [n for n in (sampler_note, apply_latent_from(policy.model, args.latent_from)) if n]
+        if notes:
+            print(f"{name:>8}: {'; '.join(notes)}")
+            report["notes"][name] = "; ".join(notes)
         rows = report["policies"].setdefault(name, {})
         for sampler in samplers:
             for split, ds in policy.splits.items():
