@@ -190,6 +190,15 @@ def test_report_refuses_training_seed_results(tmp_path: Path) -> None:
     assert not (tmp_path / "out.md").exists()
 
 
+def test_report_refuses_latent_analysis_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = _results("LiftBarrier", "clsdp", 1, 2)
+    _write(tmp_path / "r" / "a.json", {**data, "config": {**data["config"], "latent_from": "zero"}})
+    with pytest.raises(SystemExit):
+        run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    assert "a.json: deployed with latent_from='zero', an analysis" in capsys.readouterr().err
+    assert not (tmp_path / "out.md").exists()
+
+
 def test_report_has_the_original_check_and_progress(results_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "report"
     run(["--results", str(results_dir), "--out", str(out)])

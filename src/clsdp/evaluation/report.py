@@ -195,6 +195,9 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
         if results.seed_split != "eval":
             raise ReportError(f"{path}: evaluated on {results.seed_split} (training) seeds, a diagnostic that "
                               "does not belong in the tables; evaluate on the evaluation seeds")
+        if results.config.get("latent_from", "sample") != "sample":
+            raise ReportError(f"{path}: deployed with latent_from={results.config['latent_from']!r}, an analysis "
+                              "that does not belong in the tables; the method deploys z as a sample of its prior")
         tasks = by_method.setdefault(results.method, {})
         if results.task in tasks:
             raise ReportError(f"{path}: a second result for ({results.task}, {results.method}); "
