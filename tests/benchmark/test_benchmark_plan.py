@@ -17,7 +17,7 @@ from clsdp.benchmark.cost import CostModel, estimate_seconds
 from clsdp.benchmark.plan import CONFLICT, DONE, NOT_NEEDED, TODO, BenchmarkPaths, Step, geometry_methods, make_plan
 from clsdp.benchmark.runner import step_jobs
 from clsdp.benchmark.timeline import Timeline
-from clsdp.config import PRESETS
+from clsdp.config import PRESETS, apply_overrides, to_dict
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import TASK_SPECS
@@ -173,6 +173,26 @@ def test_a_cell_trained_on_other_demos_than_the_dataset_is_a_conflict(tmp_path: 
     assert (status.state, status.detail.split(": trained")[0]) == (CONFLICT, str(run_dir))
 
 
+def test_a_recipe_override_reaches_training_and_a_run_trained_otherwise_is_a_conflict(tmp_path: Path) -> None:
+    smoke = load_config("smoke")
+    override = "contextualizer.prior_random_shift=4"
+    config = dataclasses.replace(smoke, tasks=(dataclasses.replace(smoke.tasks[0], overrides=(override,)),))
+    paths = BenchmarkPaths.of(config, tmp_path)
+    default = config.method_specs()[0]
+    step_id = f"LiftBarrier/{default.name}/{default.stages[0]}"
+    plan = make_plan(config, paths)
+    step = next(s for s in plan.steps if s.id == step_id)
+    argv = step_jobs(step, plan.status[step_id], config, plan.paths)[0].argv
+    assert argv[argv.index("--override") + 1] == override
+    ckpt = _fake_checkpoint(stage_run_dir(paths.run_root("LiftBarrier", default.name), default, step.stage, 0), 2)
+    for shift, state in ((0, CONFLICT), (4, TODO)):
+        trained = apply_overrides(PRESETS["cpu"](), [f"contextualizer.prior_random_shift={shift}"])
+        (ckpt / CONFIG_FILE).write_text(json.dumps(to_dict(trained)))
+        status = make_plan(config, paths).status[step_id]
+        assert status.state == state, shift
+        assert (f"trained without the recipe's override {override!r}" in status.detail) == (state == CONFLICT)
+
+
 def test_an_unreadable_dataset_is_built_again_and_checks_no_fingerprint(tmp_path: Path) -> None:
     """A dataset folder that does not open (a killed build) is built again with --overwrite; a cell that
     recorded a fingerprint is no conflict then, as there is no dataset to compare it with."""
@@ -238,7 +258,11 @@ def test_bad_input_gives_one_error_line(tmp_path: Path) -> None:
              "bad task": ({"tasks": [{**good["tasks"][0], "task": "Lift"}]}, r"bad_task\.json: unknown task 'Lift'"),
              "small image": ({"tasks": [{**good["tasks"][0], "image_size": 32}]}, r"image_size: 32 is below the cpu preset's 64"),
              "diagnostic": ({"methods": [diagnostic]}, r"is a diagnostic"),
-             "no validation": ({"tasks": [{**good["tasks"][0], "stage2": {"steps": 4}}]}, r"stage2\.eval_every: validation every 1000")}
+             "no validation": ({"tasks": [{**good["tasks"][0], "stage2": {"steps": 4}}]}, r"stage2\.eval_every: validation every 1000"),
+             "bad override": ({"tasks": [{**good["tasks"][0], "overrides": ["contextualizer.bogus=1"]}]},
+                              r"tasks\[0\]\.overrides\[0\]: override 'contextualizer\.bogus=1': no field 'bogus'"),
+             "recipe override": ({"tasks": [{**good["tasks"][0], "overrides": ["stage2.steps=9"]}]},
+                                 r"tasks\[0\]\.overrides\[0\]: 'stage2\.steps=9': set image size and training steps")}
     for name, (change, match) in cases.items():
         path = tmp_path / f"{name.replace(' ', '_')}.json"
         path.write_text(json.dumps({**good, **change}))

@@ -99,3 +99,25 @@ def test_loss_terms_are_per_sample_sums_and_latent_usage_is_reported(tiny_cfg: E
     metrics = model(batch, kl_beta=0.1)[1]
     assert {"active_dims", "kld_max_dim", "recon_z_zero", "recon_prior_mean"} <= metrics.keys()
     assert 0 <= metrics["active_dims"] <= tiny_cfg.contextualizer.latent_dim
+
+
+def test_prior_shifts_its_image_only_while_training(tiny_cfg: ExperimentConfig) -> None:
+    import dataclasses
+
+    import pytest
+
+    from clsdp.models.contextualizer import ContextualizerPrior
+
+    _, batch = _model_and_batch(tiny_cfg)
+    image, text = batch[OBS_IMAGE][:, -1], list(batch["instruction"])
+    for shift in (0, 2):
+        cfg = dataclasses.replace(tiny_cfg.contextualizer, dropout=0.0, prior_random_shift=shift)
+        prior = ContextualizerPrior(cfg)
+        with torch.no_grad():
+            trained = prior.train()(image, text)[0]
+            deployed = prior.eval()(image, text)[0]
+            again = prior(image, text)[0]
+        assert torch.equal(deployed, again)  # deployment reads the image as it is
+        assert torch.allclose(trained, deployed, atol=1e-6) == (shift == 0)
+    with pytest.raises(ValueError, match="prior_random_shift"):
+        dataclasses.replace(tiny_cfg.contextualizer, prior_random_shift=-1)

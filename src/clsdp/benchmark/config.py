@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from clsdp.config import PRESETS
+from clsdp.config import PRESETS, apply_overrides
 from clsdp.envs.registry import task_spec
 from clsdp.methods import METHODS, MethodSpec, get_method
 
@@ -87,6 +87,10 @@ class TaskRecipe:
     tuned: bool = False
     """True only where the recipe was shown to learn the task (the plan and report say which are not)."""
     note: str = ""
+    overrides: tuple[str, ...] = ()
+    """Preset fields changed for every method of the task, as `clsdp train --override` dotted paths
+    (e.g. `contextualizer.prior_random_shift=4`; a method that does not read a field is unchanged).
+    Image size and training steps have their own fields and are refused here."""
 
     def stage(self, train_field: str) -> StageRecipe:
         """The recipe of a `TrainConfig` field (`stage1` or `stage2`, see `MethodSpec.train_field`)."""
@@ -308,6 +312,7 @@ def check_config(config: BenchmarkConfig) -> None:
             raise ValueError(f"{where}.val_ratio: must be in [0, 1), got {recipe.val_ratio}")
         if recipe.horizon is not None and recipe.horizon < 1:
             raise ValueError(f"{where}.horizon: must be >= 1 or null, got {recipe.horizon}")
+        _check_overrides(recipe, config.preset, where)
         for stage in ("stage1", "stage2"):
             r = recipe.stage(stage)
             if r.steps < 1:
@@ -320,3 +325,16 @@ def check_config(config: BenchmarkConfig) -> None:
             if eval_every and recipe.val_ratio == 0:
                 raise ValueError(f"{where}.{stage}.eval_every: validation every {eval_every} steps needs "
                                  "val_ratio > 0 (or set eval_every to 0)")
+
+
+def _check_overrides(recipe: TaskRecipe, preset: str, where: str) -> None:
+    """Each override names a preset field and a valid value, and none is one the recipe sets itself."""
+    for i, item in enumerate(recipe.overrides):
+        path = item.partition("=")[0].split(".")
+        if path[0] in ("stage1", "stage2") or "dims" in path:
+            raise ValueError(f"{where}.overrides[{i}]: {item!r}: set image size and training steps with the "
+                             "recipe's own fields")
+        try:
+            apply_overrides(PRESETS[preset](), [item])
+        except (ValueError, TypeError) as error:
+            raise ValueError(f"{where}.overrides[{i}]: {error}") from None

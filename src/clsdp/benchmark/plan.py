@@ -23,8 +23,8 @@ is complete needs no training (so committed results are never retrained), a stag
 the agents whose later stage is still to do, and the demos, the depth files and the dataset only
 while a training of the task is. An output that exists but was made with another recipe (more
 demos, other cameras, a plain dataset where a geometry method still trains, a checkpoint past the
-final step, another episode count) is a *conflict*: the run refuses to touch it and names what to
-delete. So is a checkpoint, or a results file, whose policies were trained on another dataset than
+final step, a checkpoint whose config holds another value of a field the recipe overrides, another
+episode count) is a *conflict*: the run refuses to touch it and names what to delete. So is a checkpoint, or a results file, whose policies were trained on another dataset than
 the task's on disk (their recorded `DatasetStore.fingerprint` differs: the demos were recorded again).
 """
 
@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Literal
 
 from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe, load_config
+from clsdp.config import apply_overrides
 from clsdp.constants import GEOMETRY_OBS_KEYS
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import task_spec
@@ -45,7 +46,7 @@ from clsdp.evaluation.results import ResultsFileError, load_results, load_result
 from clsdp.experts.demos import demo_path
 from clsdp.methods import MethodSpec, get_method
 from clsdp.provenance import PROGRAM
-from clsdp.runs.checkpoints import CheckpointError, checkpoint_entry
+from clsdp.runs.checkpoints import CheckpointError, checkpoint_entry, read_checkpoint_config
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
 
 Kind = Literal["demos", "depth", "dataset", "train", "eval", "report"]
@@ -369,10 +370,25 @@ def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: Ben
             trained_on = checkpoint_entry(latest_checkpoint(run_dir), DATASET_FINGERPRINT)
         except CheckpointError as error:
             return Check(False, conflict=f"{error}: delete the run to train it again")
-        stale = _other_demos(str(run_dir), trained_on, fingerprint, paths, step.task)
+        stale = _other_demos(str(run_dir), trained_on, fingerprint, paths, step.task) or \
+            _other_overrides(run_dir, recipe)
         if stale:
             return Check(False, conflict=stale)
     return Check(reached == final, f"{reached}/{final}", left=1 - reached / final)
+
+
+def _other_overrides(run_dir: Path, recipe: TaskRecipe) -> str:
+    """Non-empty when the run's latest checkpoint was trained with another value of a recipe override."""
+    if not recipe.overrides:
+        return ""
+    try:
+        trained = read_checkpoint_config(latest_checkpoint(run_dir))[0]
+    except CheckpointError as error:
+        return f"{error}: delete the run to train it again"
+    for item in recipe.overrides:
+        if apply_overrides(trained, [item]) != trained:
+            return f"{run_dir} was trained without the recipe's override {item!r}: delete the run to train it again"
+    return ""
 
 
 def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, fingerprint: str | None = None) -> Check:

@@ -111,8 +111,11 @@ def train_job(step: Step, agent: int | None, config: BenchmarkConfig, paths: Ben
         argv += ["--checkpoint-every", str(stage.checkpoint_every)]
     if agent is not None:
         argv += ["--agent", str(agent)]
+    overrides = list(recipe.overrides)
     if recipe.image_size != PRESETS[config.preset]().dims.image_size:  # both models' dims (ExperimentConfig.dims)
-        argv += ["--override", *(f"{part}.dims.image_size={recipe.image_size}" for part in ("contextualizer", "action_expert"))]
+        overrides += [f"{part}.dims.image_size={recipe.image_size}" for part in ("contextualizer", "action_expert")]
+    if overrides:
+        argv += ["--override", *overrides]
     return Job(tuple(argv), paths.log(step, agent), threads=1 if agent is not None else config.workers)
 
 

@@ -134,8 +134,14 @@ class ContextualizerConfig:
     """Final weight of KL(q || p)."""
     kl_warmup_fraction: float = 0.4
     """beta rises linearly from 0 to `kl_beta` over this fraction of the training steps."""
+    prior_random_shift: int = 0
+    """Stage-1 training only: the prior's image is shifted by up to this many pixels (edge replicate),
+    the policy's augmentation (`ImageHeadConfig.random_shift`); 0 = none. The frozen prior of stage 2
+    and deployment reads the image as it is."""
 
     def __post_init__(self) -> None:
+        if self.prior_random_shift < 0:
+            raise ValueError(f"prior_random_shift must be >= 0, got {self.prior_random_shift}")
         if self.latent_dim <= 0:
             raise ValueError(f"latent_dim must be > 0, got {self.latent_dim}")
         if self.d_model % self.n_heads:
