@@ -24,8 +24,9 @@ the agents whose later stage is still to do, and the demos, the depth files and 
 while a training of the task is. An output that exists but was made with another recipe (more
 demos, other cameras, a plain dataset where a geometry method still trains, a checkpoint past the
 final step, a checkpoint whose config holds another value of a field the recipe overrides, another
-episode count) is a *conflict*: the run refuses to touch it and names what to delete. So is a checkpoint, or a results file, whose policies were trained on another dataset than
-the task's on disk (their recorded `DatasetStore.fingerprint` differs: the demos were recorded again).
+episode count) is a *conflict*: the run refuses to touch it and names what to delete. So is a
+checkpoint, or a results file, whose policies were trained on another dataset than the task's on
+disk (their recorded `DatasetStore.fingerprint` differs: the demos were recorded again).
 """
 
 from __future__ import annotations
