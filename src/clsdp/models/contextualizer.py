@@ -133,15 +133,15 @@ class ContextualizerPrior(nn.Module):
         self.text_proj = nn.Linear(self.text_encoder.out_dim, d)
         self.fusion = JointFusion(d, cfg.n_heads, cfg.fusion_layers, cfg.dropout)
         self.head = nn.Sequential(nn.LayerNorm(d), nn.Linear(d, 2 * cfg.latent_dim))
-        self.random_shift = cfg.prior_random_shift
+        self.image_shift = cfg.prior_random_shift
 
     def forward(
         self, image: torch.Tensor, instructions: list[str], return_attention: bool = False
     ) -> tuple[torch.Tensor, ...]:
         """-> (mu_p, logsig_p), each (B, Z); plus, if asked, `PriorAttention` (the fused query's weights).
         While training, the image is randomly shifted by up to `prior_random_shift` pixels."""
-        if self.training and self.random_shift:
-            image = random_shift(image, self.random_shift)
+        if self.training and self.image_shift:
+            image = random_shift(image, self.image_shift)
         img = self.image_proj(self.image_encoder(image))  # (B, P, d)
         tokens, valid = self.text_encoder(instructions)  # (B, T, D_text), (B, T)
         summary, maps = self.fusion(self.text_proj(tokens), valid, img)  # (B, d)
