@@ -46,6 +46,8 @@ COMMANDS: dict[str, Command] = {
                       "Table II / III (markdown, JSON, plot) from evaluation results files."),
     "report seeds": Command("clsdp.evaluation.commands:seed_study_command",
                             "Success over several trainings per (task, method): runs, mean, sd, pairs of methods."),
+    "report compare": Command("clsdp.evaluation.commands:comparison_command",
+                              "Results files of one task side by side, analyses included: success, conditions, pairs."),
     "diagnose open-loop": Command("clsdp.diagnostics.commands:open_loop_command",
                                   "Open-loop action error of a trained run on its demos."),
     "diagnose curves": Command("clsdp.diagnostics.commands:curves_command",

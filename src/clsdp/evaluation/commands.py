@@ -1,10 +1,11 @@
-"""`clsdp eval`, `clsdp report` and `clsdp report seeds`: thin tyro layers over `evaluate.run_evaluation`,
-`report.make_report` and `seed_study.make_seed_study`.
+"""`clsdp eval`, `clsdp report`, `clsdp report seeds` and `clsdp report compare`: thin tyro layers over
+`evaluate.run_evaluation`, `report.make_report`, `seed_study.make_seed_study` and `comparison.make_comparison`.
 
     clsdp eval --task LiftBarrier --method clsdp --checkpoint runs/lift --episodes 100 --workers 2 \
         --out results/LiftBarrier_clsdp.json --video-episodes 0 1
     clsdp report --results results/ --out docs/results/report
     clsdp report seeds --results results/ results_seed1/ --out docs/results/seed_study
+    clsdp report compare --results results/LiftBarrier_clsdp.json analysis/LiftBarrier_clsdp_z0.json --out cmp
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import sys
 
 import tyro
 
+from clsdp.evaluation.comparison import ComparisonArgs, make_comparison
 from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
 from clsdp.evaluation.report import ReportArgs, ReportError, make_report
 from clsdp.evaluation.results import ResultsFileError
@@ -63,3 +65,15 @@ def seed_study_command(argv: list[str]) -> None:
         raise SystemExit(2) from None
     runs = sum(len(g.runs) for g in groups)
     print(f"{runs} runs in {len(groups)} cells -> {args.out}.md, {args.out}.json")
+
+
+def comparison_command(argv: list[str]) -> None:
+    """Results files of one task side by side, analyses included."""
+    args = tyro.cli(ComparisonArgs, args=argv, prog="clsdp report compare")
+    command = shlex.join([PROGRAM, "report", "compare", "--results", *map(str, args.results), "--out", str(args.out)])
+    try:
+        comparison = make_comparison(args.results, args.out, command)
+    except (ResultsFileError, ReportError) as error:
+        print(f"clsdp report compare: error: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
+    print(f"{comparison.task}: {len(comparison.rows)} runs -> {args.out}.md, {args.out}.json")

@@ -1,0 +1,168 @@
+"""`clsdp report compare`: results files of one task side by side, analyses included.
+
+Where `clsdp report` builds the benchmark's tables and refuses anything that is not a deployed
+method on the evaluation seeds, this report takes any results files of one task that share their
+episodes' seeds, e.g. a benchmark cell beside the same checkpoint deployed with `--latent-from
+zero`, and writes `<out>.md` and `<out>.json` (atomically, a deterministic function of the input
+files): each file's success (our strict check and RoboFactory's original) with its Wilson 95%
+interval, how often each task condition held, and for every pair of files the episodes (same seed)
+that one solved and the other did not, with the exact McNemar test on them.
+
+    clsdp report compare --results docs/results/benchmark_cpu/CameraAlignment_clsdp.json \\
+        docs/results/benchmark_cpu_analysis/CameraAlignment_clsdp_latent_zero.json \\
+        --out docs/results/benchmark_cpu_analysis/CameraAlignment_latent_comparison
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from scipy.stats import binomtest
+
+from clsdp.atomic import atomic_write
+from clsdp.evaluation.metrics import ConditionProgress, condition_progress
+from clsdp.evaluation.report import Cell, ReportError, success_cell
+from clsdp.evaluation.results import EvalResults, load_results_files
+
+SCHEMA = "clsdp.comparison/1"
+DEPLOYMENT_DEFAULTS: dict[str, object] = {"latent_from": "sample", "seed_split": "eval", "sampler": None,
+                                          "num_inference_steps": None}
+"""Evaluation settings a row's name shows when a file's config sets them otherwise."""
+MISSING = "–"
+
+
+@dataclass(frozen=True)
+class Row:
+    """One results file."""
+
+    name: str
+    """The method label, plus every deployment setting that differs from DEPLOYMENT_DEFAULTS."""
+    checkpoint: str
+    success: Cell
+    original: Cell | None
+    """RoboFactory's original check (None where the file does not record it)."""
+    conditions: tuple[ConditionProgress, ...]
+
+
+@dataclass(frozen=True)
+class Pair:
+    """Two rows on the same seeds: the episodes only one of them solved (strict check)."""
+
+    first: int
+    second: int
+    """Row numbers (1-based, in the order the files were given)."""
+    only_first: int
+    only_second: int
+    both: int
+    p_value: float
+    """Exact two-sided McNemar test: a binomial test of `only_first` among the discordant seeds."""
+
+
+@dataclass(frozen=True)
+class Comparison:
+    task: str
+    rows: tuple[Row, ...]
+    pairs: tuple[Pair, ...]
+
+
+def row_name(results: EvalResults) -> str:
+    """E.g. "CLS-DP (ours), latent_from=zero"; the plain method label for a deployed benchmark cell."""
+    settings = {**results.config, "seed_split": results.seed_split}
+    changed = [f"{key}={settings[key]}" for key, default in DEPLOYMENT_DEFAULTS.items()
+               if settings.get(key, default) != default]
+    return ", ".join([results.method_label, *changed])
+
+
+def _row(path: Path, results: EvalResults) -> Row:
+    has_original = all(e.success_original_once is not None for e in results.episodes)
+    original = success_cell(str(path), results, "success_original_once") if has_original else None
+    return Row(row_name(results), results.checkpoint, success_cell(str(path), results), original,
+               tuple(condition_progress(results.episodes)))
+
+
+def _pair(first: int, a: EvalResults, second: int, b: EvalResults) -> Pair:
+    solved_b = {e.seed: e.success_once for e in b.episodes}
+    outcomes = [(e.success_once, solved_b[e.seed]) for e in a.episodes]
+    only_a, only_b = outcomes.count((True, False)), outcomes.count((False, True))
+    p_value = binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else 1.0
+    return Pair(first, second, only_a, only_b, outcomes.count((True, True)), float(p_value))
+
+
+def build_comparison(loaded: Sequence[tuple[Path, EvalResults]]) -> Comparison:
+    """Rows in file order; raises ReportError unless every file has the first one's task and seeds."""
+    if len(loaded) < 2:
+        raise ReportError(f"a comparison needs two or more results files, found {len(loaded)}")
+    first_path, first = loaded[0]
+    seeds = sorted(e.seed for e in first.episodes)
+    for k, (path, results) in enumerate(loaded[1:], 1):
+        if path.resolve() in {p.resolve() for p, _ in loaded[:k]}:
+            raise ReportError(f"{path}: given twice")
+        if results.task != first.task:
+            raise ReportError(f"{path}: task {results.task!r}, but {first_path} is {first.task!r}")
+        if sorted(e.seed for e in results.episodes) != seeds:
+            raise ReportError(f"{path}: evaluated on other seeds than {first_path}; compared files must share them")
+    numbered = list(enumerate((r for _, r in loaded), 1))
+    return Comparison(first.task, tuple(_row(p, r) for p, r in loaded),
+                      tuple(_pair(i, a, j, b) for (i, a), (j, b) in itertools.combinations(numbered, 2)))
+
+
+def _cell(c: Cell | None) -> str:
+    return MISSING if c is None else f"{c.successes}/{c.episodes} [{c.low:.1f}, {c.high:.1f}]"
+
+
+def render_markdown(comparison: Comparison, command: str) -> str:
+    lines = [f"# {comparison.task}: results side by side", "", f"`{command}`", "",
+             "Every file is evaluated on the same seeds. Success: episodes (95% Wilson interval, in %) under "
+             "our strict check and RoboFactory's original one.", "",
+             "| # | run | checkpoint | success | RoboFactory's check | source |", "|---|---|---|---|---|---|"]
+    for k, row in enumerate(comparison.rows, 1):
+        lines.append(f"| {k} | {row.name} | `{row.checkpoint}` | {_cell(row.success)} | {_cell(row.original)} | "
+                     f"`{row.success.source}` |")
+    names = sorted({c.name for row in comparison.rows for c in row.conditions})
+    lines += ["", "## Conditions", "",
+              "Episodes in which each of the task's conditions held at some step (median first step).", "",
+              "| condition | " + " | ".join(f"#{k}" for k in range(1, len(comparison.rows) + 1)) + " |",
+              "|---|" + "---|" * len(comparison.rows)]
+    for name in names:
+        cells = []
+        for row in comparison.rows:
+            c = next((c for c in row.conditions if c.name == name), None)
+            cells.append(f"0/{row.success.episodes}" if c is None or c.median_first_step is None
+                         else f"{c.reached}/{c.episodes} ({c.median_first_step:.0f})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "## Pairs", "", "Per pair of runs, the seeds that one solved and the other did not (strict check), "
+              "and the exact McNemar test's two-sided p-value on them.", "",
+              "| first | second | only first | only second | both | p |", "|---|---|---|---|---|---|"]
+    for p in comparison.pairs:
+        lines.append(f"| #{p.first} | #{p.second} | {p.only_first} | {p.only_second} | {p.both} | {p.p_value:.2g} |")
+    return "\n".join(lines) + "\n"
+
+
+def comparison_dict(comparison: Comparison, command: str) -> dict:
+    return {"schema": SCHEMA, "command": command, "task": comparison.task,
+            "rows": [asdict(row) for row in comparison.rows], "pairs": [asdict(p) for p in comparison.pairs]}
+
+
+def make_comparison(paths: Sequence[Path], out: Path, command: str) -> Comparison:
+    """Load the files in the order given, compare, write `<out>.md` and `<out>.json`; nothing on bad input."""
+    loaded = [item for path in paths for item in load_results_files([path])]
+    comparison = build_comparison(loaded)
+    texts = {".md": render_markdown(comparison, command),
+             ".json": json.dumps(comparison_dict(comparison, command), indent=2) + "\n"}
+    for suffix, text in texts.items():
+        atomic_write(out.with_name(out.name + suffix), text)
+    return comparison
+
+
+@dataclass
+class ComparisonArgs:
+    """Results files of one task side by side (analyses included): success, conditions, paired seeds."""
+
+    results: tuple[Path, ...]
+    """Two or more results files (or folders searched recursively), rows in this order."""
+    out: Path
+    """Writes <out>.md and <out>.json."""

@@ -1,0 +1,73 @@
+"""`clsdp report compare`: rows named by their deployment settings, conditions, paired seeds, bad input."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from clsdp.evaluation.commands import comparison_command
+from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
+from clsdp.methods import METHODS
+from clsdp.seeds import EVAL_SEED_START
+
+
+def _results(path: Path, solved: set[int], *, task: str = "LiftBarrier", latent_from: str | None = None,
+             seeds: range = range(10)) -> Path:
+    """A CLS-DP results file solving the episodes `solved` (indices); `latent_from` as `clsdp eval` records it."""
+    episodes = tuple(Episode(seed=EVAL_SEED_START + k, instruction="lift", success_once=k in solved,
+                             success_at_end=False, length=9, success_original_once=k in solved or k == 9,
+                             first_steps={"lifted": 3, **({"success": 5} if k in solved else {})})
+                     for k in seeds)
+    config = {} if latent_from is None else {"latent_from": latent_from}
+    save_results(EvalResults(task=task, num_agents=2, method="clsdp", method_label=METHODS["clsdp"].label,
+                             preset="cpu", encoder="e", checkpoint="runs/clsdp", config=config, commit="c",
+                             instruction_split="heldout", parameters=Parameters(1, 0), episodes=episodes), path)
+    return path
+
+
+def test_rows_conditions_and_pairs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    deployed = _results(tmp_path / "cell.json", {0, 1})
+    zero = _results(tmp_path / "analysis" / "z0.json", {1, 2, 3, 4, 5, 6, 7, 8}, latent_from="zero")
+    out = tmp_path / "cmp"
+    comparison_command(["--results", str(zero), str(deployed), "--out", str(out)])
+    assert "LiftBarrier: 2 runs" in capsys.readouterr().out
+    data = json.loads(out.with_suffix(".json").read_text())
+    first, second = data["rows"]  # the order given, not sorted by path
+    assert first["name"] == "CLS-DP (ours), latent_from=zero" and second["name"] == "CLS-DP (ours)"
+    assert (first["success"]["successes"], second["success"]["successes"]) == (8, 2)
+    assert (first["original"]["successes"], second["original"]["successes"]) == (9, 3)
+    (pair,) = data["pairs"]
+    assert (pair["first"], pair["second"], pair["only_first"], pair["only_second"], pair["both"]) == (1, 2, 7, 1, 1)
+    assert pair["p_value"] == pytest.approx(18 / 256)  # two-sided exact binomial, 7 of 8 discordant
+    markdown = out.with_suffix(".md").read_text()
+    assert "| lifted | 10/10 (3) | 10/10 (3) |" in markdown
+    assert "| success | 8/10 (5) | 2/10 (5) |" in markdown
+    assert "| #1 | #2 | 7 | 1 | 1 | 0.07 |" in markdown
+    before = markdown
+    comparison_command(["--results", str(zero), str(deployed), "--out", str(out)])
+    assert out.with_suffix(".md").read_text() == before  # deterministic
+
+
+@pytest.mark.parametrize(("other", "message"), [
+    ({"task": "PlaceFood"}, "task 'PlaceFood'"),
+    ({"seeds": range(1, 11)}, "other seeds than"),
+])
+def test_files_that_cannot_be_compared(tmp_path: Path, capsys: pytest.CaptureFixture[str], other: dict,
+                                       message: str) -> None:
+    a = _results(tmp_path / "a.json", {0})
+    b = _results(tmp_path / "b.json", {0}, **other)
+    with pytest.raises(SystemExit):
+        comparison_command(["--results", str(a), str(b), "--out", str(tmp_path / "cmp")])
+    error = capsys.readouterr().err
+    assert f"{b}:" in error and message in error
+    assert not list(tmp_path.glob("cmp*"))
+
+
+def test_one_file_or_the_same_file_twice_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a = _results(tmp_path / "a.json", {0})
+    with pytest.raises(SystemExit):
+        comparison_command(["--results", str(a), "--out", str(tmp_path / "cmp")])
+    assert "two or more results files, found 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        comparison_command(["--results", str(a), str(a), "--out", str(tmp_path / "cmp")])
+    assert "given twice" in capsys.readouterr().err
