@@ -18,7 +18,7 @@ from clsdp.data.store import DatasetStore
 from clsdp.diagnostics.measure import OpenLoopArgs, apply_latent_from, parse_sampler, run_open_loop
 from clsdp.diagnostics.open_loop import open_loop_error, window_errors
 from clsdp.methods import configure
-from clsdp.methods.prior_cache import PriorCachedDataset
+from clsdp.methods.prior_cache import SHIFTED_VIEWS, PriorCachedDataset
 from clsdp.models.contextualizer import ContextualizerPrior
 from clsdp.training.data import make_dataset
 from clsdp.training.loop import train
@@ -118,6 +118,33 @@ def test_prior_cache_holds_the_prior_of_each_current_frame(store: Path, tiny_cfg
         mu, log_std = prior(item["observation.image"][-1:], [item["instruction"]])
     assert torch.allclose(item[PRIOR_MEAN], mu[0], atol=1e-5) and torch.allclose(item[PRIOR_LOG_STD], log_std[0], atol=1e-5)
     assert cached.episodes == ds.episodes and np.array_equal(cached.steps, ds.steps)
+
+
+def test_shifted_prior_cache_holds_shifted_views_of_each_frame(tiny_cfg: ExperimentConfig) -> None:
+    """latent_image_shift: each sample reads the prior of one of SHIFTED_VIEWS shifted copies of its frame."""
+
+    class Frames:  # a windowed dataset's frame access, with textured images (the fake demos' are uniform)
+        images = torch.rand(12, 3, 32, 32, generator=torch.Generator().manual_seed(0))
+
+        def __len__(self) -> int:
+            return len(self.images)
+
+        def __getitem__(self, index: int) -> dict:
+            return {}
+
+        def current_frame(self, index: int) -> tuple[torch.Tensor, str]:
+            return self.images[index], "lift"
+
+    prior = ContextualizerPrior(tiny_cfg.contextualizer).eval()
+    plain, shifted = PriorCachedDataset(Frames(), prior), PriorCachedDataset(Frames(), prior, shift=4)
+    assert shifted.mu.shape == (12, SHIFTED_VIEWS, plain.mu.shape[1])
+    assert not np.allclose(shifted.mu[7], plain.mu[7][None])  # the views are not the frame as it is
+    assert np.array_equal(PriorCachedDataset(Frames(), prior, shift=4).mu, shifted.mu)  # a fixed seed
+    torch.manual_seed(0)
+    means = {tuple(shifted[7][PRIOR_MEAN].numpy()) for _ in range(40)}
+    assert len(means) > 1 and means <= {tuple(view) for view in shifted.mu[7]}
+    with pytest.raises(ValueError, match="latent_image_shift"):
+        dataclasses.replace(tiny_cfg.action_expert, latent_image_shift=-1)
 
 
 def test_latent_from_the_prior_mean_removes_the_sampling_noise(store: Path, tiny_cfg: ExperimentConfig) -> None:

@@ -189,6 +189,10 @@ class ActionExpertConfig:
     """Dimension of z; must equal the contextualizer's."""
     use_latent: bool = True
     """False = the "w/o CLS" ablation: no prior, no cross-attention blocks."""
+    latent_image_shift: int = 0
+    """Stage-2 training only: z is drawn from the frozen prior's output on the frame shifted by up to
+    this many pixels, the augmentation the policy's own image gets (`ImageHeadConfig.random_shift`),
+    so z carries no unaugmented view of the frame; 0 = the frame as it is. Deployment reads it as it is."""
     observation: Literal["image", "state"] = "image"
     """`image`: own camera + own qpos (every method of the paper). `state`: own qpos + the objects'
     privileged poses instead of the image, a diagnostic that tells a vision problem from a control
@@ -200,6 +204,8 @@ class ActionExpertConfig:
             raise ValueError(f"horizon={self.dims.horizon} must be divisible by 2**{levels} (U-Net down-samplings)")
         if self.latent_dim <= 0:
             raise ValueError(f"latent_dim must be > 0, got {self.latent_dim}")
+        if self.latent_image_shift < 0:
+            raise ValueError(f"latent_image_shift must be >= 0, got {self.latent_image_shift}")
         if self.observation == "state" and (self.use_latent or self.dims.object_pose_dim == 0):
             raise ValueError("the state-only policy needs dims.object_pose_dim > 0 and use_latent=False")
 

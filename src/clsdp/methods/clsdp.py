@@ -66,7 +66,7 @@ class CLSDP(PerAgentExpertMethod):
     def prepare_data(self, stage: str, dataset: Dataset, model: nn.Module) -> Dataset:
         """Stage 2 on recorded episodes: the frozen prior's output, computed once per frame."""
         if stage == POLICY_STAGE and hasattr(dataset, "current_frame"):  # synthetic data has no frames
-            return PriorCachedDataset(dataset, model.prior)
+            return PriorCachedDataset(dataset, model.prior, shift=model.expert.config.latent_image_shift)
         return dataset
 
     def parameter_breakdown(self, cfg: ExperimentConfig) -> dict[str, Any]:

@@ -6,6 +6,9 @@ episode's instruction, so its output per stored frame never changes during stage
 MiniLM + ResNet prior once over the dataset, instead of at every optimizer step, gives the same
 distribution of z at a fraction of the cost. `PriorCachedDataset` adds PRIOR_MEAN and
 PRIOR_LOG_STD to each sample; `CLSDPAgent.sample_latent` then samples from them.
+
+With an image shift (`ActionExpertConfig.latent_image_shift`), the cache holds SHIFTED_VIEWS
+randomly shifted copies of every frame (fixed seed) and each sample reads one of them at random.
 """
 
 from __future__ import annotations
@@ -17,18 +20,25 @@ from tqdm.auto import tqdm
 
 from clsdp.constants import PRIOR_LOG_STD, PRIOR_MEAN
 from clsdp.models.contextualizer import ContextualizerPrior
+from clsdp.models.encoders import random_shift
+
+SHIFTED_VIEWS = 8
+"""Shifted copies of each frame cached when the prior's image is shifted in stage 2."""
 
 
 @torch.no_grad()
-def prior_statistics(prior: ContextualizerPrior, dataset: Dataset, batch_size: int = 256
+def prior_statistics(prior: ContextualizerPrior, dataset: Dataset, batch_size: int = 256, shift: int = 0
                      ) -> tuple[np.ndarray, np.ndarray]:
-    """(mu, log sigma), each (S, Z) float32, of every sample's current frame of a windowed agent dataset."""
+    """(mu, log sigma), each (S, Z) float32, of every sample's current frame of a windowed agent dataset,
+    each frame shifted by up to `shift` pixels (random_shift) when shift > 0."""
     prior.eval()
     device = next(prior.parameters()).device
     mus, log_stds = [], []
     for lo in tqdm(range(0, len(dataset), batch_size), desc="prior cache", leave=False):
         samples = [dataset.current_frame(i) for i in range(lo, min(lo + batch_size, len(dataset)))]
         images = torch.stack([image for image, _ in samples]).to(device)  # (b, 3, h, w)
+        if shift:
+            images = random_shift(images, shift)
         mu, log_std = prior(images, [text for _, text in samples])
         mus.append(mu.cpu().numpy())
         log_stds.append(log_std.cpu().numpy())
@@ -36,11 +46,18 @@ def prior_statistics(prior: ContextualizerPrior, dataset: Dataset, batch_size: i
 
 
 class PriorCachedDataset(Dataset):
-    """A windowed agent dataset whose samples also carry the prior's statistics of their current frame."""
+    """A windowed agent dataset whose samples also carry the prior's statistics of their current frame
+    (with `shift` > 0: of one of its SHIFTED_VIEWS shifted copies, drawn per sample)."""
 
-    def __init__(self, base: Dataset, prior: ContextualizerPrior) -> None:
+    def __init__(self, base: Dataset, prior: ContextualizerPrior, shift: int = 0, seed: int = 0) -> None:
         self.base = base
-        self.mu, self.log_std = prior_statistics(prior, base)
+        if shift:
+            with torch.random.fork_rng():
+                torch.manual_seed(seed)
+                views = [prior_statistics(prior, base, shift=shift) for _ in range(SHIFTED_VIEWS)]
+            self.mu, self.log_std = (np.stack(stat, axis=1) for stat in zip(*views, strict=True))  # (S, V, Z)
+        else:
+            self.mu, self.log_std = prior_statistics(prior, base)
 
     def __len__(self) -> int:
         return len(self.base)
@@ -52,5 +69,8 @@ class PriorCachedDataset(Dataset):
         return getattr(self.base, name)
 
     def __getitem__(self, index: int) -> dict:
-        return {**self.base[index], PRIOR_MEAN: torch.from_numpy(self.mu[index]),
-                PRIOR_LOG_STD: torch.from_numpy(self.log_std[index])}
+        mu, log_std = self.mu[index], self.log_std[index]
+        if mu.ndim == 2:  # shifted views: one at random
+            view = int(torch.randint(len(mu), ()))
+            mu, log_std = mu[view], log_std[view]
+        return {**self.base[index], PRIOR_MEAN: torch.from_numpy(mu), PRIOR_LOG_STD: torch.from_numpy(log_std)}
