@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import shlex
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import tyro
 
@@ -40,17 +42,24 @@ def eval_command(argv: list[str]) -> None:
           f"RoboFactory original {original}/{n} -> {out}")
 
 
+@contextmanager
+def _report_errors(prog: str) -> Iterator[None]:
+    """Bad results files end the command with one line on stderr and exit status 2."""
+    try:
+        yield
+    except (ResultsFileError, ReportError) as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
 def report_command(argv: list[str]) -> None:
     """Table II / III (markdown, JSON, plot) from evaluation results files."""
     args = tyro.cli(ReportArgs, args=argv, prog="clsdp report")
     attention = ["--attention", *map(str, args.attention)] if args.attention else []
     command = shlex.join([PROGRAM, "report", "--results", *map(str, args.results),
                           "--out", str(args.out), "--key", args.key, *attention])
-    try:
+    with _report_errors("clsdp report"):
         make_report(args.results, args.out, args.key, command, args.attention)
-    except (ResultsFileError, ReportError) as error:
-        print(f"clsdp report: error: {error}", file=sys.stderr)
-        raise SystemExit(2) from None
     print(f"wrote {args.out}.md, {args.out}.json, {args.out}.png")
 
 
@@ -58,11 +67,8 @@ def seed_study_command(argv: list[str]) -> None:
     """Success over several trainings per (task, method), from results files."""
     args = tyro.cli(SeedStudyArgs, args=argv, prog="clsdp report seeds")
     command = shlex.join([PROGRAM, "report", "seeds", "--results", *map(str, args.results), "--out", str(args.out)])
-    try:
+    with _report_errors("clsdp report seeds"):
         groups = make_seed_study(args.results, args.out, command)
-    except (ResultsFileError, ReportError) as error:
-        print(f"clsdp report seeds: error: {error}", file=sys.stderr)
-        raise SystemExit(2) from None
     runs = sum(len(g.runs) for g in groups)
     print(f"{runs} runs in {len(groups)} cells -> {args.out}.md, {args.out}.json")
 
@@ -71,9 +77,6 @@ def comparison_command(argv: list[str]) -> None:
     """Results files of one task side by side, analyses included."""
     args = tyro.cli(ComparisonArgs, args=argv, prog="clsdp report compare")
     command = shlex.join([PROGRAM, "report", "compare", "--results", *map(str, args.results), "--out", str(args.out)])
-    try:
+    with _report_errors("clsdp report compare"):
         comparison = make_comparison(args.results, args.out, command)
-    except (ResultsFileError, ReportError) as error:
-        print(f"clsdp report compare: error: {error}", file=sys.stderr)
-        raise SystemExit(2) from None
     print(f"{comparison.task}: {len(comparison.rows)} runs -> {args.out}.md, {args.out}.json")
