@@ -24,6 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
+import torch
 import tyro
 from accelerate import Accelerator
 
@@ -158,6 +160,13 @@ def _with_validation(stage: Stage, job: TrainJob, spec: MethodSpec, cfg: Experim
     return dataclasses.replace(stage, evaluate=make_evaluator(validation, stage.loss_kwargs, dims))
 
 
+def seed_initialization(seed: int, agent: int | None) -> None:
+    """Seed torch before the model is built, so that a training's initial weights (and with them the
+    whole run) follow from its seed; each agent of a team starts from its own draw."""
+    entropy = [seed] if agent is None else [seed, agent]
+    torch.manual_seed(int(np.random.SeedSequence(entropy).generate_state(1)[0]))
+
+
 def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int | None, acc: Accelerator) -> dict:
     """Train `job.stage` of one agent (or the joint policy); returns the run summary (also summary.json)."""
     data = open_training_data(job.dataset, spec.data_view, agent, cfg.dims, job.synthetic_samples, spec.dataset_keys)
@@ -165,6 +174,7 @@ def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int
     _check_resume(job, run_dir, cfg, data)
     previous = _previous_checkpoint(job, spec, agent)
     _check_same_data(previous, data, job.dataset, "train that stage again on this dataset")
+    seed_initialization(spec.train_config(cfg, job.stage).seed, agent)
     stage = build_stage(job.stage, cfg, data.normalizer, previous)
     stage = dataclasses.replace(stage, extra_config={**stage.extra_config, **data.provenance})
     data = data.map(lambda ds: spec.prepare_data(job.stage, ds, stage.model))
