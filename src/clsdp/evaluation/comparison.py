@@ -64,6 +64,8 @@ class Pair:
 
 @dataclass(frozen=True)
 class Comparison:
+    """The rows of one task's files, in the order given, and every pair of them."""
+
     task: str
     rows: tuple[Row, ...]
     pairs: tuple[Pair, ...]
