@@ -51,13 +51,16 @@ def test_rows_conditions_and_pairs(tmp_path: Path, capsys: pytest.CaptureFixture
 @pytest.mark.parametrize(("other", "message"), [
     ({"task": "PlaceFood"}, "task 'PlaceFood'"),
     ({"seeds": range(1, 11)}, "other seeds than"),
+    ({"seeds": range(10, 20), "common": True}, "no seed in common"),
 ])
 def test_files_that_cannot_be_compared(tmp_path: Path, capsys: pytest.CaptureFixture[str], other: dict,
                                        message: str) -> None:
+    other = dict(other)
+    common = ["--common-seeds"] if other.pop("common", False) else []
     a = _results(tmp_path / "a.json", {0})
     b = _results(tmp_path / "b.json", {0}, **other)
     with pytest.raises(SystemExit):
-        comparison_command(["--results", str(a), str(b), "--out", str(tmp_path / "cmp")])
+        comparison_command(["--results", str(a), str(b), "--out", str(tmp_path / "cmp"), *common])
     error = capsys.readouterr().err
     assert f"{b}:" in error and message in error
     assert not list(tmp_path.glob("cmp*"))
@@ -71,3 +74,18 @@ def test_one_file_or_the_same_file_twice_is_refused(tmp_path: Path, capsys: pyte
     with pytest.raises(SystemExit):
         comparison_command(["--results", str(a), str(a), "--out", str(tmp_path / "cmp")])
     assert "given twice" in capsys.readouterr().err
+
+
+def test_common_seeds_compares_a_shorter_run_on_the_seeds_it_has(tmp_path: Path) -> None:
+    """A 4-episode run beside a 10-episode one: 4 seeds compared, and the report says so."""
+    cell = _results(tmp_path / "cell.json", {0, 1, 6, 7})
+    variant = _results(tmp_path / "variant.json", {2, 3}, seeds=range(4), latent_from="mean")
+    out = tmp_path / "cmp"
+    comparison_command(["--results", str(cell), str(variant), "--out", str(out), "--common-seeds"])
+    data = json.loads(out.with_suffix(".json").read_text())
+    assert "--common-seeds" in data["command"]
+    assert [r["success"]["successes"] for r in data["rows"]] == [2, 2]  # seeds 6 and 7 are not compared
+    assert [r["success"]["episodes"] for r in data["rows"]] == [4, 4]
+    assert [r["episodes_in_file"] for r in data["rows"]] == [10, 4]
+    assert data["pairs"][0]["only_first"] == 2 and data["pairs"][0]["only_second"] == 2
+    assert "Compared on the 4 seeds every file has (#1 has 10 episodes)." in out.with_suffix(".md").read_text()

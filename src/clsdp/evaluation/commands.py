@@ -76,7 +76,8 @@ def seed_study_command(argv: list[str]) -> None:
 def comparison_command(argv: list[str]) -> None:
     """Results files of one task side by side, analyses included."""
     args = tyro.cli(ComparisonArgs, args=argv, prog="clsdp report compare")
-    command = shlex.join([PROGRAM, "report", "compare", "--results", *map(str, args.results), "--out", str(args.out)])
+    command = shlex.join([PROGRAM, "report", "compare", "--results", *map(str, args.results), "--out", str(args.out),
+                          *(["--common-seeds"] if args.common_seeds else [])])
     with _report_errors("clsdp report compare"):
-        comparison = make_comparison(args.results, args.out, command)
+        comparison = make_comparison(args.results, args.out, command, args.common_seeds)
     print(f"{comparison.task}: {len(comparison.rows)} runs -> {args.out}.md, {args.out}.json")

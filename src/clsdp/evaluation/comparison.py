@@ -6,7 +6,9 @@ episodes' seeds, e.g. a benchmark cell beside the same checkpoint deployed with 
 zero`, and writes `<out>.md` and `<out>.json` (atomically, a deterministic function of the input
 files): each file's success (our strict check and RoboFactory's original) with its Wilson 95%
 interval, how often each task condition held, and for every pair of files the episodes (same seed)
-that one solved and the other did not, with the exact McNemar test on them.
+that one solved and the other did not, with the exact McNemar test on them. With `--common-seeds`
+the files are compared on the seeds they all have (e.g. a 50-episode variant beside a 100-episode
+cell), and the report says how many episodes of each file that keeps.
 
     clsdp report compare --results docs/results/benchmark_cpu/CameraAlignment_clsdp.json \\
         docs/results/benchmark_cpu_analysis/CameraAlignment_clsdp_latent_zero.json \\
@@ -15,6 +17,7 @@ that one solved and the other did not, with the exact McNemar test on them.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 from collections.abc import Sequence
@@ -46,6 +49,8 @@ class Row:
     original: Cell | None
     """RoboFactory's original check (None where the file does not record it)."""
     conditions: tuple[ConditionProgress, ...]
+    episodes_in_file: int
+    """The file's episodes; more than `success.episodes` when only the common seeds are compared."""
 
 
 @dataclass(frozen=True)
@@ -79,11 +84,11 @@ def row_name(results: EvalResults) -> str:
     return ", ".join([results.method_label, *changed])
 
 
-def _row(path: Path, results: EvalResults) -> Row:
+def _row(path: Path, results: EvalResults, episodes_in_file: int) -> Row:
     has_original = all(e.success_original_once is not None for e in results.episodes)
     original = success_cell(str(path), results, "success_original_once") if has_original else None
     return Row(row_name(results), results.checkpoint, success_cell(str(path), results), original,
-               tuple(condition_progress(results.episodes)))
+               tuple(condition_progress(results.episodes)), episodes_in_file)
 
 
 def _pair(first: int, a: EvalResults, second: int, b: EvalResults) -> Pair:
@@ -94,21 +99,29 @@ def _pair(first: int, a: EvalResults, second: int, b: EvalResults) -> Pair:
     return Pair(first, second, only_a, only_b, outcomes.count((True, True)), float(p_value))
 
 
-def build_comparison(loaded: Sequence[tuple[Path, EvalResults]]) -> Comparison:
-    """Rows in file order; raises ReportError unless every file has the first one's task and seeds."""
+def build_comparison(loaded: Sequence[tuple[Path, EvalResults]], common_seeds: bool = False) -> Comparison:
+    """Rows in file order; raises ReportError unless every file has the first one's task and seeds
+    (`common_seeds`: unless they share some seeds, which are then the only ones compared)."""
     if len(loaded) < 2:
         raise ReportError(f"a comparison needs two or more results files, found {len(loaded)}")
     first_path, first = loaded[0]
-    seeds = sorted(e.seed for e in first.episodes)
+    seeds = {e.seed for e in first.episodes}
     for k, (path, results) in enumerate(loaded[1:], 1):
         if path.resolve() in {p.resolve() for p, _ in loaded[:k]}:
             raise ReportError(f"{path}: given twice")
         if results.task != first.task:
             raise ReportError(f"{path}: task {results.task!r}, but {first_path} is {first.task!r}")
-        if sorted(e.seed for e in results.episodes) != seeds:
-            raise ReportError(f"{path}: evaluated on other seeds than {first_path}; compared files must share them")
-    numbered = list(enumerate((r for _, r in loaded), 1))
-    return Comparison(first.task, tuple(_row(p, r) for p, r in loaded),
+        theirs = {e.seed for e in results.episodes}
+        if common_seeds and not seeds & theirs:
+            raise ReportError(f"{path}: no seed in common with the files before it")
+        if not common_seeds and theirs != seeds:
+            raise ReportError(f"{path}: evaluated on other seeds than {first_path}; compare them with "
+                              "--common-seeds, on the seeds they share")
+        seeds &= theirs
+    kept = [dataclasses.replace(r, episodes=tuple(e for e in r.episodes if e.seed in seeds)) for _, r in loaded]
+    rows = tuple(_row(p, k, len(r.episodes)) for (p, r), k in zip(loaded, kept, strict=True))
+    numbered = list(enumerate(kept, 1))
+    return Comparison(first.task, rows,
                       tuple(_pair(i, a, j, b) for (i, a), (j, b) in itertools.combinations(numbered, 2)))
 
 
@@ -116,9 +129,18 @@ def _cell(c: Cell | None) -> str:
     return MISSING if c is None else f"{c.successes}/{c.episodes} [{c.low:.1f}, {c.high:.1f}]"
 
 
+def _seeds_line(comparison: Comparison) -> str:
+    compared = comparison.rows[0].success.episodes
+    trimmed = [f"#{k} has {row.episodes_in_file}" for k, row in enumerate(comparison.rows, 1)
+               if row.episodes_in_file != compared]
+    if not trimmed:
+        return f"Every file is evaluated on the same {compared} seeds."
+    return f"Compared on the {compared} seeds every file has ({', '.join(trimmed)} episodes)."
+
+
 def render_markdown(comparison: Comparison, command: str) -> str:
     lines = [f"# {comparison.task}: results side by side", "", f"`{command}`", "",
-             "Every file is evaluated on the same seeds. Success: episodes (95% Wilson interval, in %) under "
+             _seeds_line(comparison) + " Success: episodes (95% Wilson interval, in %) under "
              "our strict check and RoboFactory's original one.", "",
              "| # | run | checkpoint | success | RoboFactory's check | source |", "|---|---|---|---|---|---|"]
     for k, row in enumerate(comparison.rows, 1):
@@ -149,10 +171,10 @@ def comparison_dict(comparison: Comparison, command: str) -> dict:
             "rows": [asdict(row) for row in comparison.rows], "pairs": [asdict(p) for p in comparison.pairs]}
 
 
-def make_comparison(paths: Sequence[Path], out: Path, command: str) -> Comparison:
+def make_comparison(paths: Sequence[Path], out: Path, command: str, common_seeds: bool = False) -> Comparison:
     """Load the files in the order given, compare, write `<out>.md` and `<out>.json`; nothing on bad input."""
     loaded = [item for path in paths for item in load_results_files([path])]
-    comparison = build_comparison(loaded)
+    comparison = build_comparison(loaded, common_seeds)
     texts = {".md": render_markdown(comparison, command),
              ".json": json.dumps(comparison_dict(comparison, command), indent=2) + "\n"}
     for suffix, text in texts.items():
@@ -168,3 +190,5 @@ class ComparisonArgs:
     """Two or more results files (or folders searched recursively), rows in this order."""
     out: Path
     """Writes <out>.md and <out>.json."""
+    common_seeds: bool = False
+    """Compare on the seeds every file has (default: the files must have the same seeds)."""
