@@ -27,21 +27,21 @@ SHIFTED_VIEWS = 8
 
 
 @torch.no_grad()
-def prior_statistics(prior: ContextualizerPrior, dataset: Dataset, batch_size: int = 256, shift: int = 0
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """(mu, log sigma), each (S, Z) float32, of every sample's current frame of a windowed agent dataset,
-    each frame shifted by up to `shift` pixels (random_shift) when shift > 0."""
+def prior_statistics(prior: ContextualizerPrior, dataset: Dataset, batch_size: int = 256, shift: int = 0,
+                     views: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """(mu, log sigma), each (S, views, Z) float32, of every sample's current frame of a windowed agent
+    dataset; with shift > 0 each view is the frame shifted by up to `shift` pixels (random_shift).
+    Every frame is read once, whatever the number of views."""
     prior.eval()
     device = next(prior.parameters()).device
     mus, log_stds = [], []
     for lo in tqdm(range(0, len(dataset), batch_size), desc="prior cache", leave=False):
         samples = [dataset.current_frame(i) for i in range(lo, min(lo + batch_size, len(dataset)))]
         images = torch.stack([image for image, _ in samples]).to(device)  # (b, 3, h, w)
-        if shift:
-            images = random_shift(images, shift)
-        mu, log_std = prior(images, [text for _, text in samples])
-        mus.append(mu.cpu().numpy())
-        log_stds.append(log_std.cpu().numpy())
+        texts = [text for _, text in samples]
+        stats = [prior(random_shift(images, shift) if shift else images, texts) for _ in range(views)]
+        mus.append(torch.stack([mu for mu, _ in stats], dim=1).cpu().numpy())  # (b, views, Z)
+        log_stds.append(torch.stack([log_std for _, log_std in stats], dim=1).cpu().numpy())
     return np.concatenate(mus), np.concatenate(log_stds)
 
 
@@ -54,10 +54,10 @@ class PriorCachedDataset(Dataset):
         if shift:
             with torch.random.fork_rng():
                 torch.manual_seed(seed)
-                views = [prior_statistics(prior, base, shift=shift) for _ in range(SHIFTED_VIEWS)]
-            self.mu, self.log_std = (np.stack(stat, axis=1) for stat in zip(*views, strict=True))  # (S, V, Z)
+                self.mu, self.log_std = prior_statistics(prior, base, shift=shift, views=SHIFTED_VIEWS)  # (S, V, Z)
         else:
-            self.mu, self.log_std = prior_statistics(prior, base)
+            mu, log_std = prior_statistics(prior, base)
+            self.mu, self.log_std = mu[:, 0], log_std[:, 0]  # (S, Z)
 
     def __len__(self) -> int:
         return len(self.base)
