@@ -32,3 +32,10 @@ def atomic_write(path: Path, data: str | bytes) -> None:
             tmp.write_bytes(data)
         else:
             tmp.write_text(data)
+
+
+def atomic_write_outputs(out: Path, files: dict[str, str | bytes]) -> None:
+    """Write `<out><suffix>` for every suffix -> data (e.g. ".md", ".json"), each atomically; every
+    file is rendered before the first is written, so bad input leaves none behind."""
+    for suffix, data in files.items():
+        atomic_write(out.with_name(out.name + suffix), data)

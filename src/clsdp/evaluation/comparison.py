@@ -26,7 +26,7 @@ from pathlib import Path
 
 from scipy.stats import binomtest
 
-from clsdp.atomic import atomic_write
+from clsdp.atomic import atomic_write_outputs
 from clsdp.evaluation.metrics import ConditionProgress, condition_progress
 from clsdp.evaluation.report import Cell, ReportError, success_cell
 from clsdp.evaluation.results import EvalResults, load_results_files
@@ -175,10 +175,8 @@ def make_comparison(paths: Sequence[Path], out: Path, command: str, common_seeds
     """Load the files in the order given, compare, write `<out>.md` and `<out>.json`; nothing on bad input."""
     loaded = [item for path in paths for item in load_results_files([path])]
     comparison = build_comparison(loaded, common_seeds)
-    texts = {".md": render_markdown(comparison, command),
-             ".json": json.dumps(comparison_dict(comparison, command), indent=2) + "\n"}
-    for suffix, text in texts.items():
-        atomic_write(out.with_name(out.name + suffix), text)
+    atomic_write_outputs(out, {".md": render_markdown(comparison, command),
+                               ".json": json.dumps(comparison_dict(comparison, command), indent=2) + "\n"})
     return comparison
 
 

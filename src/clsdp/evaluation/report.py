@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from statistics import fmean
 
-from clsdp.atomic import atomic_write
+from clsdp.atomic import atomic_write_outputs
 from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.metrics import (
     ConditionProgress,
@@ -431,12 +431,9 @@ def make_report(paths: Sequence[Path], out: Path, key: SuccessKey = "success_onc
 
     `attention`: `clsdp analyze attention` files to add as a section (none: the section is left out)."""
     report = dataclasses.replace(build_report(load_results_files(paths), key), attention=load_attention(attention))
-    texts = {".md": render_markdown(report, command),
-             ".json": json.dumps(report_dict(report, command), indent=2) + "\n"}
-    png = render_plot(report)
-    for suffix, text in texts.items():
-        atomic_write(out.with_name(out.name + suffix), text)
-    atomic_write(out.with_name(out.name + ".png"), png)
+    atomic_write_outputs(out, {".md": render_markdown(report, command),
+                               ".json": json.dumps(report_dict(report, command), indent=2) + "\n",
+                               ".png": render_plot(report)})
     return report
 
 

@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from statistics import fmean, stdev
 
-from clsdp.atomic import atomic_write
+from clsdp.atomic import atomic_write_outputs
 from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.metrics import success_rate
 from clsdp.evaluation.report import Cell, ReportError, method_order, success_cell
@@ -195,9 +195,8 @@ def study_dict(groups: Sequence[Group], command: str) -> dict:
 def make_seed_study(paths: Sequence[Path], out: Path, command: str) -> tuple[Group, ...]:
     """Load, group and write `<out>.md` and `<out>.json`; writes nothing on bad input."""
     groups = build_groups(load_results_files(paths))
-    texts = {".md": render_markdown(groups, command), ".json": json.dumps(study_dict(groups, command), indent=2) + "\n"}
-    for suffix, text in texts.items():
-        atomic_write(out.with_name(out.name + suffix), text)
+    atomic_write_outputs(out, {".md": render_markdown(groups, command),
+                               ".json": json.dumps(study_dict(groups, command), indent=2) + "\n"})
     return groups
 
 
