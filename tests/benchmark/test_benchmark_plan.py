@@ -22,7 +22,7 @@ from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
-from clsdp.methods import DEFAULT_METHOD, METHODS
+from clsdp.methods import DEFAULT_METHOD, METHODS, configure
 from clsdp.runs.layout import CONFIG_FILE, DATASET_FINGERPRINT, checkpoint_path, stage_run_dir
 from helpers.demo_files import write_demo_file
 
@@ -103,14 +103,15 @@ def _fake_checkpoint(run_dir: Path, step: int) -> Path:
     return ckpt
 
 
-def _fake_results(path: Path, task: str, method: str, episodes: int, dataset_fingerprint: str | None = None) -> None:
+def _fake_results(path: Path, task: str, method: str, episodes: int, dataset_fingerprint: str | None = None,
+                  trained_config: dict | None = None) -> None:
     eps = tuple(Episode(seed=1_000_000 + k, instruction="lift", success_once=k == 0, success_at_end=False, length=5,
                         success_original_once=k == 0, first_steps={"success": 3} if k == 0 else {})
                 for k in range(episodes))
     save_results(EvalResults(task=task, num_agents=2, method=method, method_label=METHODS[method].label, preset="cpu",
                              encoder="e", checkpoint="runs", config={}, commit="c", instruction_split="heldout",
                              parameters=Parameters(deployment=1, training_only=0), episodes=eps,
-                             dataset_fingerprint=dataset_fingerprint), path)
+                             dataset_fingerprint=dataset_fingerprint, trained_config=trained_config), path)
 
 
 def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_path: Path) -> None:
@@ -190,7 +191,36 @@ def test_a_recipe_override_reaches_training_and_a_run_trained_otherwise_is_a_con
         (ckpt / CONFIG_FILE).write_text(json.dumps(to_dict(trained)))
         status = make_plan(config, paths).status[step_id]
         assert status.state == state, shift
-        assert (f"trained without the recipe's override {override!r}" in status.detail) == (state == CONFLICT)
+        recorded = "contextualizer.prior_random_shift = 0 (the recipe: 4)"
+        assert (recorded in status.detail) == (state == CONFLICT)
+
+
+def test_a_run_or_results_file_trained_with_another_recipe_is_a_conflict_in_the_fields_it_reads(tmp_path: Path) -> None:
+    """When the preset changes (here: stage 2's z from shifted frames), a CLS-DP action-expert trained
+    before is stale and named with the field; its contextualizer, which does not read the field, is
+    not; a results file recording the old training config is stale too; unrecorded ones pass."""
+    config = load_config("smoke")
+    paths = BenchmarkPaths.of(config, tmp_path)
+    default = config.method_specs()[0]
+    assert default.name == "clsdp"
+    today = configure(PRESETS["cpu"](), default.name)
+    before = apply_overrides(today, ["action_expert.latent_image_shift=0"])
+    for stage, state in ((default.stages[0], TODO), (default.policy_stage, CONFLICT)):
+        ckpt = _fake_checkpoint(stage_run_dir(paths.run_root("LiftBarrier", default.name), default, stage, 0), 1)
+        (ckpt / CONFIG_FILE).write_text(json.dumps(to_dict(apply_overrides(before, ["stage1.steps=1", "stage2.steps=1"]))))
+        status = make_plan(config, paths).status[f"LiftBarrier/{default.name}/{stage}"]
+        assert status.state == state, stage
+    assert "was trained with action_expert.latent_image_shift = 0 (the recipe: 4): delete the run" in status.detail
+    results = paths.results_file("LiftBarrier", default.name)
+    for trained, state in ((None, DONE), (today, DONE), (before, CONFLICT)):
+        _fake_results(results, "LiftBarrier", default.name, 1, trained_config=trained and to_dict(trained))
+        status = make_plan(config, paths).status[f"LiftBarrier/{default.name}/eval"]
+        assert status.state == state, trained
+    assert status.detail == (f"{results} was trained with action_expert.latent_image_shift = 0 (the recipe: 4): "
+                             "delete it and the runs to train and evaluate again")
+    _fake_results(results, "LiftBarrier", default.name, 1, trained_config={"action_expert": "x"})
+    status = make_plan(config, paths).status[f"LiftBarrier/{default.name}/eval"]
+    assert status.state == CONFLICT and status.detail.startswith(f"{results}: trained_config: ")
 
 
 def test_an_unreadable_dataset_is_built_again_and_checks_no_fingerprint(tmp_path: Path) -> None:

@@ -59,6 +59,20 @@ def test_save_and_load_round_trip(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temp file left behind
 
 
+def test_the_trained_config_is_optional_and_round_trips(tmp_path: Path) -> None:
+    """Files written before results recorded the training config load with None; a recorded one
+    comes back as written; another type is refused, naming the file and the field."""
+    data = _results("LiftBarrier", "clsdp", 1, 2)
+    assert load_results(_write(tmp_path / "old.json", data)).trained_config is None
+    assert load_results(_write(tmp_path / "null.json", {**data, "trained_config": None})).trained_config is None
+    trained = {"method": "clsdp", "action_expert": {"latent_image_shift": 4}}
+    results = EvalResults.from_dict({**data, "trained_config": trained})
+    save_results(results, tmp_path / "new.json")
+    assert load_results(tmp_path / "new.json").trained_config == trained
+    with pytest.raises(ResultsFileError, match=r"bad\.json: trained_config: expected dict, got str"):
+        load_results(_write(tmp_path / "bad.json", {**data, "trained_config": "cpu"}))
+
+
 def test_report_is_deterministic_and_has_the_right_cells(results_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "docs" / "report"
     argv = ["--results", str(results_dir), "--out", str(out)]

@@ -9,9 +9,10 @@ from pathlib import Path
 import pytest
 
 from clsdp.cli import main
+from clsdp.config import to_dict
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
-from clsdp.runs.checkpoints import checkpoint_entry
+from clsdp.runs.checkpoints import checkpoint_entry, read_checkpoint_config
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint
 from helpers.cli import train_error
 from helpers.demo_files import write_demo_file
@@ -95,7 +96,10 @@ def test_a_team_reports_its_dataset_and_refuses_agents_trained_on_different_demo
     for agent, store in ((0, "a"), (1, "a_large")):
         main(["train", "action-expert", "--method", "wo_cls", *FAST[2:], "--agent", str(agent), "--out", str(run),
               "--dataset", str(stores[store])])
-    assert TeamLoader(run, "wo_cls", 2).describe()[DATASET_FINGERPRINT] == _fingerprint(stores["a"])
+    info = TeamLoader(run, "wo_cls", 2).describe()
+    assert info[DATASET_FINGERPRINT] == _fingerprint(stores["a"])
+    trained = read_checkpoint_config(latest_checkpoint(run / "agent0" / "action-expert"))[0]
+    assert info["trained_config"] == to_dict(trained) and info["trained_config"]["method"] == "wo_cls"
     main(["train", "action-expert", "--method", "wo_cls", *FAST[2:], "--agent", "1", "--out", str(run),
           "--dataset", str(stores["b"]), "--steps", "2"])
     with pytest.raises(ValueError, match=r"run: the policies were trained on different datasets"):

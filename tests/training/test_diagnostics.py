@@ -11,13 +11,13 @@ import pytest
 import torch
 
 from clsdp.cli import main
-from clsdp.config import ExperimentConfig, apply_overrides
+from clsdp.config import ExperimentConfig, apply_overrides, cpu_preset
 from clsdp.constants import PRIOR_LOG_STD, PRIOR_MEAN
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
 from clsdp.diagnostics.measure import OpenLoopArgs, apply_latent_from, parse_sampler, run_open_loop
 from clsdp.diagnostics.open_loop import open_loop_error, window_errors
-from clsdp.methods import configure
+from clsdp.methods import METHODS, configure
 from clsdp.methods.prior_cache import SHIFTED_VIEWS, PriorCachedDataset
 from clsdp.models.contextualizer import ContextualizerPrior
 from clsdp.training.data import make_dataset
@@ -145,6 +145,22 @@ def test_shifted_prior_cache_holds_shifted_views_of_each_frame(tiny_cfg: Experim
     assert len(means) > 1 and means <= {tuple(view) for view in shifted.mu[7]}
     with pytest.raises(ValueError, match="latent_image_shift"):
         dataclasses.replace(tiny_cfg.action_expert, latent_image_shift=-1)
+    with pytest.raises(ValueError, match="latent_image_shift needs use_latent"):
+        dataclasses.replace(tiny_cfg.action_expert, use_latent=False, latent_image_shift=4)
+
+
+@pytest.mark.parametrize("method", sorted(METHODS))
+def test_cpu_preset_shifts_z_as_the_policy_image_and_methods_without_latent_drop_it(method: str) -> None:
+    """The cpu recipe draws stage 2's z from frames shifted as much as the policy's own image; a method
+    without a latent has no z, so its config carries no shift (it would be refused)."""
+    poses = [f"{part}.dims.object_pose_dim=7" for part in ("contextualizer", "action_expert")]  # state_dp reads them
+    preset = apply_overrides(cpu_preset(), poses)
+    cfg = configure(preset, method)
+    expert = cfg.action_expert
+    if expert.use_latent:
+        assert expert.latent_image_shift == expert.image_head.random_shift > 0
+    else:
+        assert expert.latent_image_shift == 0
 
 
 def test_latent_from_the_prior_mean_removes_the_sampling_noise(store: Path, tiny_cfg: ExperimentConfig) -> None:

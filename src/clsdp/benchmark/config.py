@@ -99,6 +99,14 @@ class TaskRecipe:
     def episode_horizon(self) -> int:
         return self.horizon if self.horizon is not None else task_spec(self.task).max_episode_steps
 
+    def config_overrides(self, preset: str) -> list[str]:
+        """The `clsdp train --override` items that turn `preset` into this recipe: `overrides`, and
+        the image size of both models where it is not the preset's."""
+        if self.image_size == PRESETS[preset]().dims.image_size:  # both models' dims (ExperimentConfig.dims)
+            return list(self.overrides)
+        return [*self.overrides,
+                *(f"{part}.dims.image_size={self.image_size}" for part in ("contextualizer", "action_expert"))]
+
 
 @dataclass(frozen=True)
 class BenchmarkConfig:

@@ -23,14 +23,18 @@ is complete needs no training (so committed results are never retrained), a stag
 the agents whose later stage is still to do, and the demos, the depth files and the dataset only
 while a training of the task is. An output that exists but was made with another recipe (more
 demos, other cameras, a plain dataset where a geometry method still trains, a checkpoint past the
-final step, a checkpoint whose config holds another value of a field the recipe overrides, another
-episode count) is a *conflict*: the run refuses to touch it and names what to delete. So is a
-checkpoint, or a results file, whose policies were trained on another dataset than the task's on
-disk (their recorded `DatasetStore.fingerprint` differs: the demos were recorded again).
+final step, another episode count) is a *conflict*: the run refuses to touch it and names what to
+delete. So is a checkpoint, or a results file, whose policies were trained on another dataset than
+the task's on disk (their recorded `DatasetStore.fingerprint` differs: the demos were recorded
+again), or with another config than the recipe gives today (the preset, the method's `configure`
+and the recipe's overrides) in a field the stage reads (`MethodSpec.config_sections`; the data's
+dims and the training cadence aside): a preset change makes the cells it concerns stale, and only
+those. Results files written before they recorded `trained_config` cannot be checked so.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shlex
 from dataclasses import dataclass, field
@@ -38,16 +42,16 @@ from pathlib import Path
 from typing import Literal
 
 from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe, load_config
-from clsdp.config import apply_overrides
+from clsdp.config import PRESETS, ExperimentConfig, apply_overrides, config_differences, from_dict
 from clsdp.constants import GEOMETRY_OBS_KEYS
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import task_spec
 from clsdp.evaluation.report import ReportError, build_report, render_markdown, report_dict
 from clsdp.evaluation.results import ResultsFileError, load_results, load_results_files
 from clsdp.experts.demos import demo_path
-from clsdp.methods import MethodSpec, get_method
+from clsdp.methods import MethodSpec, configure, get_method
 from clsdp.provenance import PROGRAM
-from clsdp.runs.checkpoints import CheckpointError, checkpoint_entry, read_checkpoint_config
+from clsdp.runs.checkpoints import CheckpointError, checkpoint_json, read_checkpoint_config
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
 
 Kind = Literal["demos", "depth", "dataset", "train", "eval", "report"]
@@ -357,7 +361,7 @@ def final_step(recipe: TaskRecipe, spec: MethodSpec, stage: str) -> int:
     return recipe.stage(spec.train_field(stage)).steps
 
 
-def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: BenchmarkPaths,
+def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: BenchmarkPaths, preset: str,
                    fingerprint: str | None = None) -> Check:
     """`fingerprint`: the task's dataset's (a run trained on another is a conflict)."""
     spec = step.spec
@@ -367,33 +371,52 @@ def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: Ben
         return Check(False, conflict=f"{run_dir} has a checkpoint at step {reached}, past the recipe's {final}: "
                      "delete the run to train it again")
     if reached:
+        latest = latest_checkpoint(run_dir)
         try:
-            trained_on = checkpoint_entry(latest_checkpoint(run_dir), DATASET_FINGERPRINT)
+            raw = checkpoint_json(latest)
+            trained_on = raw.get(DATASET_FINGERPRINT) if isinstance(raw, dict) else None
+            trained = read_checkpoint_config(latest)[0] if _records_sections(raw, spec, step.stage) else None
         except CheckpointError as error:
             return Check(False, conflict=f"{error}: delete the run to train it again")
         stale = _other_demos(str(run_dir), trained_on, fingerprint, paths, step.task) or \
-            _other_overrides(run_dir, recipe)
+            _other_recipe(str(run_dir), trained, recipe, preset, spec, step.stage, "delete the run to train it again")
         if stale:
             return Check(False, conflict=stale)
     return Check(reached == final, f"{reached}/{final}", left=1 - reached / final)
 
 
-def _other_overrides(run_dir: Path, recipe: TaskRecipe) -> str:
-    """Non-empty when the run's latest checkpoint was trained with another value of a recipe override."""
-    if not recipe.overrides:
+TRAINING_CADENCE = ("steps", "epochs", "eval_every", "checkpoint_every", "log_every", "num_workers", "seed")
+"""`TrainConfig` fields that do not change what a finished stage learned from the recipe (steps are
+checked on their own; the benchmark's seed is the benchmark's)."""
+
+
+def _records_sections(raw: object, spec: MethodSpec, stage: str) -> bool:
+    """Whether a checkpoint's config.json holds the config sections its stage is checked on."""
+    return isinstance(raw, dict) and all(s in raw for s in spec.config_sections(stage))
+
+
+def _other_recipe(what: str, trained: ExperimentConfig | None, recipe: TaskRecipe, preset: str, spec: MethodSpec,
+                  stage: str, remedy: str) -> str:
+    """Non-empty when `trained` (a stage's training config; None: not recorded) differs from what the
+    recipe trains today in a field of the stage's `config_sections` (dims from the data aside)."""
+    if trained is None:
         return ""
-    try:
-        trained = read_checkpoint_config(latest_checkpoint(run_dir))[0]
-    except CheckpointError as error:
-        return f"{error}: delete the run to train it again"
-    for item in recipe.overrides:
-        if apply_overrides(trained, [item]) != trained:
-            return f"{run_dir} was trained without the recipe's override {item!r}: delete the run to train it again"
-    return ""
+    dims = {k: v for k, v in dataclasses.asdict(trained.dims).items() if k != "image_size"}
+    wanted = apply_overrides(configure(PRESETS[preset]().with_dims(**dims), spec.name), recipe.config_overrides(preset))
+    field = spec.train_field(stage)
+    differences = config_differences(trained, wanted, spec.config_sections(stage),
+                                     ignore=[f"{field}.{name}" for name in TRAINING_CADENCE])
+    if not differences:
+        return ""
+    shown = ", ".join(f"{path} = {old!r} (the recipe: {new!r})" for path, old, new in differences[:3])
+    more = f" and {len(differences) - 3} more" if len(differences) > 3 else ""
+    return f"{what} was trained with {shown}{more}: {remedy}"
 
 
-def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, fingerprint: str | None = None) -> Check:
-    """`fingerprint`: the task's dataset's (results of policies trained on another are a conflict)."""
+def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset: str,
+                  fingerprint: str | None = None) -> Check:
+    """`fingerprint`: the task's dataset's (results of policies trained on another are a conflict, as
+    are those of policies trained with another recipe, where the file records their config)."""
     path = paths.results_file(step.task, step.method)
     if not path.is_file():
         return Check(False, f"{recipe.eval_episodes} episode{'s' * (recipe.eval_episodes != 1)}")
@@ -408,6 +431,13 @@ def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, fingerp
         return Check(False, conflict=f"{path} has {n} episodes, the recipe asks {recipe.eval_episodes}: "
                      "delete it to evaluate again")
     stale = _other_demos(str(path), results.dataset_fingerprint, fingerprint, paths, step.task)
+    if not stale and results.trained_config is not None:
+        try:
+            trained = from_dict(results.trained_config)
+        except (AttributeError, KeyError, TypeError, ValueError) as error:  # from_dict on a malformed config
+            return Check(False, conflict=f"{path}: trained_config: {error!r}: delete it to evaluate again")
+        stale = _other_recipe(str(path), trained, recipe, preset, step.spec, step.spec.policy_stage,
+                              "delete it and the runs to train and evaluate again")
     if stale:
         return Check(False, conflict=stale)
     wins = sum(e.success_once for e in results.episodes)
@@ -475,12 +505,12 @@ def make_plan(config: BenchmarkConfig, paths: BenchmarkPaths) -> Plan:
         for spec in config.method_specs():
             cell = [s for s in task_steps if s.method == spec.name]
             evaluation = cell[-1]
-            results = check_results(recipe, evaluation, paths, fingerprint)
+            results = check_results(recipe, evaluation, paths, config.preset, fingerprint)
             plan.status[evaluation.id] = Status(CONFLICT, results.conflict) if results.conflict else \
                 _status(results, needed=True)
             needed = set(cell[0].agents) if plan.status[evaluation.id].state == TODO else set()
             for step in reversed(cell[:-1]):  # the stages, the deployed one first
-                checks = {a: check_training(recipe, step, a, paths, fingerprint) for a in step.agents}
+                checks = {a: check_training(recipe, step, a, paths, config.preset, fingerprint) for a in step.agents}
                 todo = tuple(a for a in step.agents if a in needed and not checks[a].complete)
                 conflict = next((c.conflict for a, c in checks.items() if a in todo and c.conflict), "")
                 left = max((checks[a].left for a in todo), default=0.0)

@@ -45,7 +45,6 @@ from clsdp.benchmark.plan import (
     report_command,
 )
 from clsdp.benchmark.timeline import Timeline
-from clsdp.config import PRESETS
 from clsdp.evaluation.report import ReportError, make_report
 from clsdp.evaluation.results import ResultsFileError, load_results, save_results
 from clsdp.provenance import PROGRAM, git_commit
@@ -111,9 +110,7 @@ def train_job(step: Step, agent: int | None, config: BenchmarkConfig, paths: Ben
         argv += ["--checkpoint-every", str(stage.checkpoint_every)]
     if agent is not None:
         argv += ["--agent", str(agent)]
-    overrides = list(recipe.overrides)
-    if recipe.image_size != PRESETS[config.preset]().dims.image_size:  # both models' dims (ExperimentConfig.dims)
-        overrides += [f"{part}.dims.image_size={recipe.image_size}" for part in ("contextualizer", "action_expert")]
+    overrides = recipe.config_overrides(config.preset)
     if overrides:
         argv += ["--override", *overrides]
     return Job(tuple(argv), paths.log(step, agent), threads=1 if agent is not None else config.workers)
@@ -342,7 +339,7 @@ class Runner:
         if step.kind == "train":
             recipe = self.config.recipe(step.task)
             for agent in status.agents:
-                check = check_training(recipe, step, agent, self.paths)
+                check = check_training(recipe, step, agent, self.paths, self.config.preset)
                 if not check.complete:
                     raise BenchmarkError(f"{step.id}: the run finished but its latest checkpoint is at step {check.detail}")
         if step.kind == "eval":

@@ -6,7 +6,14 @@ round-trip) and `presets` (`cpu`, `paper`).
 """
 
 from clsdp.config.dims import TaskDims
-from clsdp.config.experiment import ExperimentConfig, apply_overrides, from_dict, save_config, to_dict
+from clsdp.config.experiment import (
+    ExperimentConfig,
+    apply_overrides,
+    config_differences,
+    from_dict,
+    save_config,
+    to_dict,
+)
 from clsdp.config.models import (
     ActionExpertConfig,
     ContextualizerConfig,
@@ -22,5 +29,5 @@ from clsdp.config.training import EMAConfig, TrainConfig
 __all__ = [
     "PRESETS", "ActionExpertConfig", "PresetName", "ContextualizerConfig", "DiffusionConfig", "EMAConfig", "ExperimentConfig",
     "ImageHeadConfig", "PriorEncoderConfig", "ResNetConfig", "TaskDims", "TrainConfig", "UNetConfig",
-    "apply_overrides", "cpu_preset", "from_dict", "paper_preset", "save_config", "to_dict",
+    "apply_overrides", "config_differences", "cpu_preset", "from_dict", "paper_preset", "save_config", "to_dict",
 ]

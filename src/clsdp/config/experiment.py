@@ -98,6 +98,25 @@ def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentCo
     return from_dict(data)
 
 
+def config_differences(trained: ExperimentConfig, wanted: ExperimentConfig, sections: typing.Iterable[str],
+                       ignore: typing.Iterable[str] = ()) -> list[tuple[str, Any, Any]]:
+    """(dotted path, trained value, wanted value) of every field under the top-level `sections` where
+    the two configs differ, in path order; paths in `ignore` are skipped."""
+    a, b = _leaves(to_dict(trained)), _leaves(to_dict(wanted))
+    skipped = set(ignore)
+    paths = {p for p in a.keys() | b.keys() if p.split(".")[0] in set(sections) and p not in skipped}
+    return [(p, a.get(p), b.get(p)) for p in sorted(paths) if a.get(p) != b.get(p)]
+
+
+def _leaves(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested dicts flattened to {dotted path: value}."""
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        path = f"{prefix}{key}"
+        flat.update(_leaves(value, f"{path}.") if isinstance(value, dict) else {path: value})
+    return flat
+
+
 def to_dict(cfg: ExperimentConfig) -> dict[str, Any]:
     """JSON-ready dict; `prior_encoder_name` is added for readers (ignored by `from_dict`)."""
     return {**dataclasses.asdict(cfg), "prior_encoder_name": cfg.prior_encoder_name}

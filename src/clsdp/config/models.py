@@ -6,8 +6,9 @@ them as JSON (`clsdp.config.experiment.to_dict`) and rebuild them with `from_dic
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 from clsdp.config.dims import TaskDims
 
@@ -206,8 +207,14 @@ class ActionExpertConfig:
             raise ValueError(f"latent_dim must be > 0, got {self.latent_dim}")
         if self.latent_image_shift < 0:
             raise ValueError(f"latent_image_shift must be >= 0, got {self.latent_image_shift}")
+        if self.latent_image_shift and not self.use_latent:
+            raise ValueError("latent_image_shift needs use_latent=True (without a latent there is no z to draw)")
         if self.observation == "state" and (self.use_latent or self.dims.object_pose_dim == 0):
             raise ValueError("the state-only policy needs dims.object_pose_dim > 0 and use_latent=False")
+
+    def without_latent(self, **changes: Any) -> ActionExpertConfig:
+        """This config with no latent (no prior, no cross-attention, no z to shift) and `changes`."""
+        return dataclasses.replace(self, use_latent=False, latent_image_shift=0, **changes)
 
     @property
     def global_cond_dim(self) -> int:

@@ -47,11 +47,14 @@ def cpu_preset() -> ExperimentConfig:
         fusion_layers=1, encoder_layers=2, decoder_layers=2,
     )
     # The policy's recipe (docs/learning.md): an 8x8 feature map with spatial-softmax keypoints, random
-    # shifts while training, x0 ("sample") prediction so that DDIM-10 keeps DDPM-100's accuracy.
+    # shifts while training, x0 ("sample") prediction so that DDIM-10 keeps DDPM-100's accuracy. Stage 2
+    # draws z from the prior on frames shifted as much as the policy's own image, so that z is no
+    # unaugmented copy of the frame (docs/learning/variants/CameraAlignment_latent_shift_comparison.md).
+    shift = 4
     expert = ActionExpertConfig(
         dims=dims, image_encoder=ResNetConfig(width=16, stem_pool=True, num_stages=2),
-        image_head=ImageHeadConfig(pool="spatial_softmax", num_keypoints=32, random_shift=4),
-        image_feature_dim=64, latent_dim=32,
+        image_head=ImageHeadConfig(pool="spatial_softmax", num_keypoints=32, random_shift=shift),
+        image_feature_dim=64, latent_dim=32, latent_image_shift=shift,
         unet=UNetConfig(down_dims=(64, 128), kernel_size=5, n_groups=8, step_embed_dim=32, attn_heads=4),
         diffusion=DiffusionConfig(num_train_timesteps=100, prediction_type="sample", sampler="ddim",
                                   num_inference_steps=10),

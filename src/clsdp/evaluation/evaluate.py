@@ -92,7 +92,7 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
         commit=git_commit(), instruction_split=instruction_split, seed_split=args.seed_split,
         parameters=Parameters(deployment=info["deployment_parameters"], training_only=info["training_only_parameters"]),
         episodes=tuple(Episode(**dataclasses.asdict(e)) for e in episodes),
-        dataset_fingerprint=info["dataset_fingerprint"],
+        dataset_fingerprint=info["dataset_fingerprint"], trained_config=info["trained_config"],
     )
     save_results(results, out)
     return out, results

@@ -9,7 +9,8 @@ the first step at which each of the task's conditions held (`first_steps`), and,
 seed split (`eval`, or `demo` for the labelled training-seed diagnostic). Version-1 files still
 load: their episodes have `success_original_once = None` and no `first_steps`. `dataset_fingerprint`
 (which demos the policies were trained on) may be absent or null: files written before it existed,
-or policies trained before checkpoints recorded it.
+or policies trained before checkpoints recorded it. `trained_config` (the deployed stage's training
+config) may be absent or null in files written before it existed.
 """
 
 from __future__ import annotations
@@ -88,6 +89,9 @@ class EvalResults:
     """One of SEED_SPLITS; reports refuse `demo` (training-seed) results in their tables."""
     dataset_fingerprint: str | None = None
     """`DatasetStore.fingerprint` of the dataset the policies were trained on (None: not recorded)."""
+    trained_config: dict[str, Any] | None = None
+    """The deployed stage's training config (`clsdp.config.to_dict` of the first policy's checkpoint),
+    so a cell says which recipe trained it (None: evaluated before results recorded it)."""
     schema: str = field(default=SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
@@ -112,8 +116,9 @@ _TOP_TYPES: dict[str, type] = {
     "schema": str, "task": str, "num_agents": int, "method": str, "method_label": str, "preset": str,
     "encoder": str, "checkpoint": str, "config": dict, "commit": str, "instruction_split": str,
     "parameters": dict, "episodes": list, "seed_split": str, "dataset_fingerprint": str,
+    "trained_config": dict,
 }
-_OPTIONAL_TOP = ("dataset_fingerprint",)
+_OPTIONAL_TOP = ("dataset_fingerprint", "trained_config")
 """Fields that may be absent or null in any version."""
 _EPISODE_TYPES: dict[str, type] = {
     "seed": int, "instruction": str, "success_once": bool, "success_at_end": bool, "length": int,

@@ -38,12 +38,19 @@ class CLSDP(PerAgentExpertMethod):
     name = "clsdp"
     label = "CLS-DP (ours)"
     stages = (CONTEXTUALIZER_STAGE, POLICY_STAGE)
+    model_sections = ("contextualizer", "action_expert")
     paper_team_parameters = 232e6
     paper_training_only_parameters = 2.5e6
 
     def configure(self, preset: ExperimentConfig) -> ExperimentConfig:
         """The presets are CLS-DP's own configuration: only the method is set."""
         return dataclasses.replace(preset, method=self.name)
+
+    def config_sections(self, stage: str) -> tuple[str, ...]:
+        """The contextualizer stage builds no action-expert; stage 2 builds both (the frozen prior)."""
+        if stage == CONTEXTUALIZER_STAGE:
+            return (self.train_field(stage), "contextualizer")
+        return super().config_sections(stage)
 
     def check_config(self, cfg: ExperimentConfig) -> None:
         if not cfg.action_expert.use_latent:

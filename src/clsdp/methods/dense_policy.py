@@ -36,6 +36,7 @@ from clsdp.normalizer import Normalizer
 class DensePolicyMethod(JointPolicyMethod):
     """What both variants share; a variant names its model class and observation keys."""
 
+    model_sections = ("action_expert", "dense_policy")
     samples_by_diffusion = False
     model_class: ClassVar[type[DensePolicyModel]]
 

@@ -30,11 +30,12 @@ class DP3XYZ(MethodSpec):
     label = "DP3 (XYZ)"
     centralized = True
     observation_keys = DP3_OBS_KEYS
+    model_sections = ("action_expert", "dp3")
     point_rgb: ClassVar[bool] = False
     """Whether the point encoder reads the points' colour."""
 
     def configure(self, preset: ExperimentConfig) -> ExperimentConfig:
-        expert = dataclasses.replace(preset.action_expert, use_latent=False)
+        expert = preset.action_expert.without_latent()
         return dataclasses.replace(preset, action_expert=expert, dp3=self.point_config(preset), method=self.name)
 
     def point_config(self, preset: ExperimentConfig) -> DP3Config:

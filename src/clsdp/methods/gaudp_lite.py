@@ -31,6 +31,7 @@ class GlobalGauDPLiteMethod(JointPolicyMethod):
     name = "gaudp_lite_global"
     label = "Global GauDP-lite (sim depth)"
     observation_keys = GAUDP_OBS_KEYS
+    model_sections = ("action_expert", "gaudp_lite")
     model_class: ClassVar[type[GauDPLite]] = GlobalGauDPLite
 
     def build(self, stage: str, cfg: ExperimentConfig, normalizer: Normalizer, previous: nn.Module | None = None,
@@ -70,7 +71,7 @@ class LocalGauDPLiteMethod(GlobalGauDPLiteMethod):
 
     def configure(self, preset: ExperimentConfig) -> ExperimentConfig:
         """No latent; the per-agent action expert's image feature, as "w/o CLS"."""
-        expert = dataclasses.replace(preset.action_expert, use_latent=False)
+        expert = preset.action_expert.without_latent()
         return dataclasses.replace(preset, action_expert=expert, method=self.name)
 
     @property

@@ -19,7 +19,7 @@ class JointPolicyMethod(MethodSpec):
 
     def configure(self, preset: ExperimentConfig) -> ExperimentConfig:
         feature = preset.centralized_image_feature_dim or preset.action_expert.image_feature_dim
-        expert = dataclasses.replace(preset.action_expert, use_latent=False, image_feature_dim=feature)
+        expert = preset.action_expert.without_latent(image_feature_dim=feature)
         return dataclasses.replace(preset, action_expert=expert, method=self.name)
 
     def check_config(self, cfg: ExperimentConfig) -> None:

@@ -26,7 +26,7 @@ class PerAgentExpertMethod(MethodSpec):
 
     def without_latent(self, preset: ExperimentConfig, **expert_changes: Any) -> ExperimentConfig:
         """The preset's action-expert with no latent (no prior, no cross-attention), tagged as this method."""
-        expert = dataclasses.replace(preset.action_expert, use_latent=False, **expert_changes)
+        expert = preset.action_expert.without_latent(**expert_changes)
         return dataclasses.replace(preset, action_expert=expert, method=self.name)
 
     def check_config(self, cfg: ExperimentConfig) -> None:

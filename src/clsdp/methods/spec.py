@@ -18,6 +18,7 @@ spec and never branch on a method's name:
   as the shape a checkpoint loads into), `prepare_data`, `normalizer_dims`;
 * deployment: `make_policy` (the env-facing `ChunkedPolicy` around a loaded model) and
   `make_team` (how the evaluation drives the policies);
+* recipe: `config_sections` (the config fields a stage's training depends on);
 * sizes: `parameter_breakdown` (for `clsdp info`), `training_only_parameters`, and the sizes the
   paper's Table III implies (`paper_team_parameters`, `paper_training_only_parameters`).
 """
@@ -104,6 +105,8 @@ class MethodSpec(ABC):
     (`DeploySettings`) and initial noise; False for a deterministic policy, which refuses them."""
     stages: ClassVar[tuple[str, ...]] = (POLICY_STAGE,)
     observation_keys: ClassVar[tuple[str, ...]] = LOCAL_OBS_KEYS
+    model_sections: ClassVar[tuple[str, ...]] = ("action_expert",)
+    """The `ExperimentConfig` fields its models are built from (`config_sections`)."""
     paper_team_parameters: ClassVar[float | None] = None
     """Trainable deployment parameters of a two-agent team that the paper's Table III implies
     (success % / its "% per M params"; frozen pretrained encoders excluded), if it lists the method."""
@@ -191,6 +194,11 @@ class MethodSpec(ABC):
         policy, `stage1` for a stage before it."""
         self.check_stage(stage)
         return "stage2" if stage == self.policy_stage else "stage1"
+
+    def config_sections(self, stage: str) -> tuple[str, ...]:
+        """The `ExperimentConfig` fields that shape `stage`'s training: its optimizer settings and the
+        models it builds (a run trained with other values of them is not today's recipe)."""
+        return (self.train_field(stage), *self.model_sections)
 
     def train_config(self, cfg: ExperimentConfig, stage: str) -> TrainConfig:
         """The optimizer settings of `stage` (see `train_field`)."""

@@ -37,13 +37,18 @@ def read_checkpoint_config(ckpt: Path) -> tuple[ExperimentConfig, dict[str, Any]
         raise CheckpointError(f"{path}: unreadable checkpoint config ({error})") from None
 
 
-def checkpoint_entry(ckpt: Path, key: str) -> Any:
-    """One entry of a checkpoint's raw config JSON (None when absent), without building its config."""
+def checkpoint_json(ckpt: Path) -> Any:
+    """A checkpoint's raw config JSON, without building its config."""
     path = Path(ckpt) / CONFIG_FILE
     try:
-        raw = json.loads(path.read_text())
+        return json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as error:
         raise CheckpointError(f"{path}: unreadable checkpoint config ({error})") from None
+
+
+def checkpoint_entry(ckpt: Path, key: str) -> Any:
+    """One entry of a checkpoint's raw config JSON (None when absent), without building its config."""
+    raw = checkpoint_json(ckpt)
     return raw.get(key) if isinstance(raw, dict) else None
 
 

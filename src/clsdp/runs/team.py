@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from clsdp.config import to_dict
 from clsdp.constants import ACTION_DIM
 from clsdp.methods import DeploySettings, MethodSpec, get_method
 from clsdp.methods.team import Team
@@ -106,8 +107,8 @@ class TeamLoader:
         return self.spec.make_team(load_policies(self.run_dir, self.spec, self.num_agents, self.settings), self.num_agents)
 
     def describe(self) -> dict[str, Any]:
-        """Preset, encoder name, parameter counts and training data of the run (loads it, so a bad
-        run fails early)."""
+        """Preset, encoder name, parameter counts, training data and the deployed stage's config (the
+        first policy's) of the run; loads it, so a bad run fails early."""
         team = self()
         first = latest_method_checkpoint(policy_run_dirs(self.run_dir, self.spec, self.num_agents)[0], self.method)
         cfg = read_checkpoint_config(first)[0]
@@ -117,4 +118,5 @@ class TeamLoader:
             "deployment_parameters": team.parameter_count(),
             "training_only_parameters": training_only_parameters(self.run_dir, self.spec, self.num_agents),
             "dataset_fingerprint": trained_dataset_fingerprint(self.run_dir, self.spec, self.num_agents),
+            "trained_config": to_dict(cfg),
         }
