@@ -13,7 +13,7 @@ import zarr
 
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import BenchmarkConfig, load_config
-from clsdp.benchmark.cost import STEP_COSTS, CostModel, estimate_seconds, train_step_ratios
+from clsdp.benchmark.cost import STEP_COSTS, CostModel, estimate_seconds, expert_steps, train_step_ratios
 from clsdp.benchmark.plan import (
     CONFLICT,
     DONE,
@@ -32,6 +32,7 @@ from clsdp.data.store import META_ATTR, geometry_keys
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.experts.demos import demo_path
 from clsdp.methods import METHODS
+from clsdp.methods.prior_cache import SHIFTED_VIEWS
 from helpers.demo_files import write_demo_file
 
 TASK = "LiftBarrier"
@@ -115,6 +116,20 @@ def test_training_estimates_scale_the_baselines_by_the_measured_step_ratios(tmp_
         baseline = policy[baselines[policy[name].spec.centralized]]
         assert estimate_seconds(policy[name], config, plan.paths) == \
             pytest.approx(ratio * estimate_seconds(baseline, config, plan.paths)), name
+
+
+def test_a_policy_stage_whose_prior_reads_shifted_frames_adds_their_cache(tmp_path: Path) -> None:
+    """CLS-DP's stage 2 (the cpu preset shifts z's frames) costs w/o CLS's plus, per wave of agents,
+    the prior on SHIFTED_VIEWS - 1 more views of every frame; without the shift it costs w/o CLS's."""
+    config = load_config("cpu").select((TASK,))
+    paths = BenchmarkPaths.of(config, tmp_path)
+    policy = {s.method: s for s in make_plan(config, paths).steps if s.kind == "train" and s.stage == s.spec.policy_stage}
+    model, recipe = CostModel(), config.recipe(TASK)
+    cache = (SHIFTED_VIEWS - 1) * recipe.demos * expert_steps(TASK, paths) * model.shifted_prior_frame_view
+    assert estimate_seconds(policy["clsdp"], config, paths) == \
+        pytest.approx(estimate_seconds(policy["wo_cls"], config, paths) + cache)  # two agents: one wave
+    plain = dataclasses.replace(config, tasks=(dataclasses.replace(recipe, overrides=("action_expert.latent_image_shift=0",)),))
+    assert estimate_seconds(policy["clsdp"], plain, paths) == pytest.approx(estimate_seconds(policy["wo_cls"], plain, paths))
 
 
 def _record_fake_demos(paths: BenchmarkPaths, seeds: tuple[int, ...] = (0, 1), camera: int = 32) -> None:

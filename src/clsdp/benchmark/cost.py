@@ -20,7 +20,9 @@ depth re-render and the dataset by demos x expert steps x agents (the expert's m
 the task's demo manifest once recorded, else docs/expert_report.json, else a quarter of the
 horizon); a decentralized stage by its steps x the waves of agents (ceil(agents / workers), one
 core each); the joint policy by its steps x agents; an evaluation by episodes x horizon x agents,
-an upper bound: a failing episode runs to the horizon, a success ends sooner.
+an upper bound: a failing episode runs to the horizon, a success ends sooner. A latent policy stage
+whose prior reads shifted frames (`latent_image_shift`) adds, per wave, the prior on SHIFTED_VIEWS - 1
+more views of every frame (`shifted_prior_frame_view`).
 
 The evaluation's cost per executed agent-step comes from the six-task benchmark's first 16 cells
 (docs/results/benchmark_cpu/timeline.txt, 2026-12-15 to 12-19, 2 workers, 2-agent tasks): each
@@ -57,7 +59,10 @@ from pathlib import Path
 
 from clsdp.benchmark.config import CONFIG_DIR, STEP_COSTS_FILE, BenchmarkConfig
 from clsdp.benchmark.plan import TODO, BenchmarkPaths, Status, Step
+from clsdp.config import PRESETS, apply_overrides
 from clsdp.envs.registry import task_spec
+from clsdp.methods import configure
+from clsdp.methods.prior_cache import SHIFTED_VIEWS
 
 EXPERT_REPORT = Path(__file__).resolve().parents[3] / "docs" / "expert_report.json"
 """`clsdp demos report` of a source checkout: each task's expert mean steps."""
@@ -102,6 +107,10 @@ class CostModel:
     """One agent's stage-2 step on one core: (1269 + 1082) / 2 / 8000."""
     joint_step_agent: float = 0.0719
     """A joint policy's step per agent, all cores: 1151 / 8000 / 2."""
+    shifted_prior_frame_view: float = 0.00134
+    """Seconds for the frozen prior on one frame and one shifted view (one core): CameraAlignment's
+    stage-2 prior cache, 8 views of 43 batches of 256 windows, 113 s and 121 s (agents 0 and 1 side
+    by side, 2026-12-21, their training logs); 117 / (8 x 10 900)."""
     eval_agent_step: float = 0.0139
     """Per agent and executed step of an evaluation episode (2 workers): the benchmark cells' median."""
     report: float = 10.0
@@ -144,7 +153,19 @@ def estimate_seconds(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths,
     if spec.centralized:
         return steps * agents * model.joint_step_agent * ratio
     per_step = model.stage2_step if train_field == "stage2" else model.stage1_step
-    return steps * per_step * ratio * math.ceil((runs or len(step.agents)) / max(1, config.workers))
+    cache = (SHIFTED_VIEWS - 1) * recipe.demos * expert_steps(step.task, paths) * model.shifted_prior_frame_view \
+        if _caches_shifted_views(config, step) else 0.0
+    return (steps * per_step * ratio + cache) * math.ceil((runs or len(step.agents)) / max(1, config.workers))
+
+
+def _caches_shifted_views(config: BenchmarkConfig, step: Step) -> bool:
+    """Whether the stage caches the prior on SHIFTED_VIEWS shifted frames (a latent policy stage with
+    `latent_image_shift`); the calibrated stage-2 step already holds the one plain view."""
+    if step.stage != step.spec.policy_stage:
+        return False
+    recipe = config.recipe(step.task)
+    cfg = configure(apply_overrides(PRESETS[config.preset](), recipe.config_overrides(config.preset)), step.spec.name)
+    return cfg.action_expert.use_latent and cfg.action_expert.latent_image_shift > 0
 
 
 def remaining_seconds(step: Step, status: Status, config: BenchmarkConfig, paths: BenchmarkPaths,
