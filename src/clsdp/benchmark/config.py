@@ -38,9 +38,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from clsdp.config import PRESETS, apply_overrides
+from clsdp.config import PRESETS, ExperimentConfig, apply_overrides
 from clsdp.envs.registry import task_spec
-from clsdp.methods import METHODS, MethodSpec, get_method
+from clsdp.methods import METHODS, MethodSpec, configure, get_method
 
 SCHEMA = "clsdp.benchmark/1"
 CONFIG_DIR = Path(__file__).resolve().parents[3] / "benchmarks"
@@ -106,6 +106,11 @@ class TaskRecipe:
             return list(self.overrides)
         return [*self.overrides,
                 *(f"{part}.dims.image_size={self.image_size}" for part in ("contextualizer", "action_expert"))]
+
+    def method_config(self, preset: str, method: str, **dims: int) -> ExperimentConfig:
+        """The config this recipe trains `method` with (`clsdp train`'s: the preset with the data's
+        `dims`, configured as the method, with `config_overrides`), training cadence aside."""
+        return apply_overrides(configure(PRESETS[preset]().with_dims(**dims), method), self.config_overrides(preset))
 
 
 @dataclass(frozen=True)

@@ -59,9 +59,7 @@ from pathlib import Path
 
 from clsdp.benchmark.config import CONFIG_DIR, STEP_COSTS_FILE, BenchmarkConfig
 from clsdp.benchmark.plan import TODO, BenchmarkPaths, Status, Step
-from clsdp.config import PRESETS, apply_overrides
 from clsdp.envs.registry import task_spec
-from clsdp.methods import configure
 from clsdp.methods.prior_cache import SHIFTED_VIEWS
 
 EXPERT_REPORT = Path(__file__).resolve().parents[3] / "docs" / "expert_report.json"
@@ -163,9 +161,8 @@ def _caches_shifted_views(config: BenchmarkConfig, step: Step) -> bool:
     `latent_image_shift`); the calibrated stage-2 step already holds the one plain view."""
     if step.stage != step.spec.policy_stage:
         return False
-    recipe = config.recipe(step.task)
-    cfg = configure(apply_overrides(PRESETS[config.preset](), recipe.config_overrides(config.preset)), step.spec.name)
-    return cfg.action_expert.use_latent and cfg.action_expert.latent_image_shift > 0
+    expert = config.recipe(step.task).method_config(config.preset, step.spec.name).action_expert
+    return expert.use_latent and expert.latent_image_shift > 0
 
 
 def remaining_seconds(step: Step, status: Status, config: BenchmarkConfig, paths: BenchmarkPaths,

@@ -42,14 +42,14 @@ from pathlib import Path
 from typing import Literal
 
 from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe, load_config
-from clsdp.config import PRESETS, ExperimentConfig, apply_overrides, config_differences, from_dict
+from clsdp.config import ExperimentConfig, config_differences, from_dict
 from clsdp.constants import GEOMETRY_OBS_KEYS
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import task_spec
 from clsdp.evaluation.report import ReportError, build_report, render_markdown, report_dict
 from clsdp.evaluation.results import ResultsFileError, load_results, load_results_files
 from clsdp.experts.demos import demo_path
-from clsdp.methods import MethodSpec, configure, get_method
+from clsdp.methods import MethodSpec, get_method
 from clsdp.provenance import PROGRAM
 from clsdp.runs.checkpoints import CheckpointError, checkpoint_json, read_checkpoint_config
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
@@ -402,7 +402,7 @@ def _other_recipe(what: str, trained: ExperimentConfig | None, recipe: TaskRecip
     if trained is None:
         return ""
     dims = {k: v for k, v in dataclasses.asdict(trained.dims).items() if k != "image_size"}
-    wanted = apply_overrides(configure(PRESETS[preset]().with_dims(**dims), spec.name), recipe.config_overrides(preset))
+    wanted = recipe.method_config(preset, spec.name, **dims)
     field = spec.train_field(stage)
     differences = config_differences(trained, wanted, spec.config_sections(stage),
                                      ignore=[f"{field}.{name}" for name in TRAINING_CADENCE])

@@ -103,8 +103,8 @@ def config_differences(trained: ExperimentConfig, wanted: ExperimentConfig, sect
     """(dotted path, trained value, wanted value) of every field under the top-level `sections` where
     the two configs differ, in path order; paths in `ignore` are skipped."""
     a, b = _leaves(to_dict(trained)), _leaves(to_dict(wanted))
-    skipped = set(ignore)
-    paths = {p for p in a.keys() | b.keys() if p.split(".")[0] in set(sections) and p not in skipped}
+    wanted_sections, skipped = set(sections), set(ignore)
+    paths = {p for p in a.keys() | b.keys() if p.split(".")[0] in wanted_sections and p not in skipped}
     return [(p, a.get(p), b.get(p)) for p in sorted(paths) if a.get(p) != b.get(p)]
 
 
