@@ -10,7 +10,7 @@ that one solved and the other did not, with the exact McNemar test on them. With
 the files are compared on the seeds they all have (e.g. a 50-episode variant beside a 100-episode
 cell), and the report says how many episodes of each file that keeps.
 
-    clsdp report compare --results docs/results/benchmark_cpu/CameraAlignment_clsdp.json \\
+    clsdp report compare --results docs/results/benchmark_cpu_unshifted_z/CameraAlignment_clsdp.json \\
         docs/results/benchmark_cpu_analysis/CameraAlignment_clsdp_latent_zero.json \\
         --out docs/results/benchmark_cpu_analysis/CameraAlignment_latent_comparison
 """
