@@ -1,14 +1,15 @@
 """`clsdp bench step-costs`: ratios to the right baseline, a file the benchmark's cost model reads back,
 clear refusals."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from clsdp.bench.step_costs import SCHEMA, measure_step_costs, timeable, write_step_costs
-from clsdp.benchmark.cost import train_step_ratios
+from clsdp.bench.step_costs import PRIOR_VIEW, SCHEMA, measure_step_costs, timeable, write_step_costs
+from clsdp.benchmark.cost import StepCosts, step_costs
 from clsdp.config import ExperimentConfig
 from clsdp.methods import METHODS, get_method
 
@@ -16,17 +17,29 @@ from clsdp.methods import METHODS, get_method
 def test_ratios_are_to_each_methods_own_baseline_and_the_cost_model_reads_them(
         tiny_cfg: ExperimentConfig, tmp_path: Path) -> None:
     out = measure_step_costs(("dense_2d", "gaudp_lite_local"), "dp", "wo_cls", rounds=2, steps=1, warmup=0,
-                             samples=8, config=tiny_cfg)
+                             samples=8, config=tiny_cfg, prior_frames=4)
     assert out["schema"] == SCHEMA
     seconds = out["measured"]["seconds_per_step"]
-    assert set(seconds) == {"dp", "wo_cls", "dense_2d", "gaudp_lite_local"}
+    assert set(seconds) == {"dp", "wo_cls", "dense_2d", "gaudp_lite_local", PRIOR_VIEW}
     assert all(len(v) == 2 and min(v) > 0 for v in seconds.values())
     assert set(out["train_step_ratio"]) == {"dense_2d", "gaudp_lite_local"}  # baselines are not listed
     per_round = sorted(s / b for s, b in zip(seconds["gaudp_lite_local"], seconds["wo_cls"], strict=True))
     assert out["train_step_ratio"]["gaudp_lite_local"] == pytest.approx(sum(per_round) / 2, abs=0.01)
     path = tmp_path / "step_costs.json"
     write_step_costs(out, path)
-    assert train_step_ratios.__wrapped__(path) == out["train_step_ratio"]
+    prior_rounds = sorted(s / b for s, b in zip(seconds[PRIOR_VIEW], seconds["wo_cls"], strict=True))
+    assert out["shifted_prior_view_ratio"] == pytest.approx(sum(prior_rounds) / 2, rel=0.01)
+    assert step_costs.__wrapped__(path) == StepCosts(out["train_step_ratio"], out["shifted_prior_view_ratio"])
+
+
+def test_a_step_costs_file_without_a_measured_prior_view_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "step_costs.json"
+    path.write_text(json.dumps({"schema": SCHEMA, "train_step_ratio": {"dp3": 1.5}, "shifted_prior_view_ratio": 0}))
+    with pytest.raises(ValueError, match="step_costs.json: shifted_prior_view_ratio must be a number > 0"):
+        step_costs.__wrapped__(path)
+    path.write_text(json.dumps({"schema": SCHEMA, "train_step_ratio": {"dp3": 1.5}}))
+    with pytest.raises(ValueError, match="step_costs.json: shifted_prior_view_ratio must be a number > 0"):
+        step_costs.__wrapped__(path)
 
 
 def test_all_times_every_method_trained_from_scratch_and_refuses_the_others(tiny_cfg: ExperimentConfig) -> None:

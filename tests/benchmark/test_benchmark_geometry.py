@@ -13,7 +13,7 @@ import zarr
 
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import BenchmarkConfig, load_config
-from clsdp.benchmark.cost import STEP_COSTS, CostModel, estimate_seconds, expert_steps, train_step_ratios
+from clsdp.benchmark.cost import STEP_COSTS, CostModel, estimate_seconds, expert_steps, step_costs
 from clsdp.benchmark.plan import (
     CONFLICT,
     DONE,
@@ -98,7 +98,7 @@ def test_a_geometry_method_adds_the_depth_step_and_every_method_trains_on_the_ge
 def test_training_estimates_scale_the_baselines_by_the_measured_step_ratios(tmp_path: Path) -> None:
     """benchmarks/step_costs.json names registered methods only; a centralized method's training is its
     ratio x DP's (the joint baseline), a per-agent one's its ratio x w/o CLS's (the per-agent baseline)."""
-    ratios = train_step_ratios()
+    ratios = step_costs().train_step_ratio
     assert ratios and set(ratios) <= {spec.name for spec in BENCHMARK}, STEP_COSTS
     assert set(GEOMETRY) <= set(ratios), "every geometry method's step was measured"
     with pytest.raises(SystemExit, match=r"unknown benchmark config 'step_costs'; choose one of: cpu, smoke \("):
@@ -126,6 +126,7 @@ def test_a_policy_stage_whose_prior_reads_shifted_frames_adds_their_cache(tmp_pa
     policy = {s.method: s for s in make_plan(config, paths).steps if s.kind == "train" and s.stage == s.spec.policy_stage}
     model, recipe = CostModel(), config.recipe(TASK)
     cache = (SHIFTED_VIEWS - 1) * recipe.demos * expert_steps(TASK, paths) * model.shifted_prior_frame_view
+    assert cache > 0, "benchmarks/step_costs.json measures the shifted prior view"
     assert estimate_seconds(policy["clsdp"], config, paths) == \
         pytest.approx(estimate_seconds(policy["wo_cls"], config, paths) + cache)  # two agents: one wave
     plain = dataclasses.replace(config, tasks=(dataclasses.replace(recipe, overrides=("action_expert.latent_image_shift=0",)),))

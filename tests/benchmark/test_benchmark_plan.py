@@ -21,6 +21,7 @@ from clsdp.config import PRESETS, apply_overrides, to_dict
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import TASK_SPECS
+from clsdp.evaluation.journal import EvalJournal, journal_path
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.methods import DEFAULT_METHOD, METHODS, configure
 from clsdp.runs.layout import CONFIG_FILE, DATASET_FINGERPRINT, checkpoint_path, stage_run_dir
@@ -148,6 +149,18 @@ def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_pat
     assert plan.status[f"LiftBarrier/{joint.name}/eval"].state == CONFLICT
     with pytest.raises(SystemExit, match=r"has 3 episodes, the recipe asks 1: delete it"):
         benchmark_command(["--config", "smoke", "--root", str(tmp_path)])
+
+
+def test_an_evaluation_killed_midway_shows_its_journaled_episodes(tmp_path: Path) -> None:
+    config = load_config("cpu").select(("LiftBarrier",))
+    paths = BenchmarkPaths.of(config, tmp_path)
+    journal = EvalJournal(journal_path(paths.results_file("LiftBarrier", DEFAULT_METHOD)), {"config": {}})
+    journal.start(keep=True)
+    for k in range(37):
+        journal.append(Episode(seed=1_000_000 + k, instruction="lift", success_once=False, success_at_end=False,
+                               length=5, success_original_once=False))
+    status = make_plan(config, paths).status[f"LiftBarrier/{DEFAULT_METHOD}/eval"]
+    assert (status.state, status.detail, status.left) == (TODO, "episodes 37/100 (resumes)", pytest.approx(0.63))
 
 
 def test_a_cell_trained_on_other_demos_than_the_dataset_is_a_conflict(tmp_path: Path) -> None:

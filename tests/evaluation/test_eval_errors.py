@@ -8,22 +8,7 @@ from pathlib import Path
 import pytest
 
 from clsdp.cli import main
-from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.runs.layout import EMA_FILE, latest_checkpoint
-from helpers.demo_files import write_demo_file
-
-FAST = ["--method", "wo_cls", "--steps", "1", "--batch-size", "2", "--warmup-steps", "0", "--checkpoint-every", "1",
-        "--log-every", "1"]
-
-
-@pytest.fixture(scope="module")
-def run_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A 1-step "w/o CLS" run trained on a dataset of 12 x 16 demo cameras."""
-    root = tmp_path_factory.mktemp("eval_errors")
-    h5 = write_demo_file(root / "demos", steps=(20, 24))
-    build_dataset(BuildConfig(demos=(h5,), out=root / "dataset.zarr", image_size=64, val_ratio=0.0))
-    main(["train", "action-expert", *FAST, "--dataset", str(root / "dataset.zarr"), "--out", str(root / "run")])
-    return root / "run"
 
 
 def _error(argv: list[str]) -> str:

@@ -121,6 +121,8 @@ class StepCostsArgs:
     """Timed steps per method per round (their median is the round's figure)."""
     warmup: int = 2
     num_threads: int = 1
+    prior_frames: int = 256
+    """Frames per pass of the shifted prior views (the stage-2 prior cache's batch)."""
     out: Path | None = None
     """Write the ratios here (e.g. benchmarks/step_costs.json, what `clsdp benchmark --plan` reads)."""
 
@@ -133,7 +135,7 @@ def step_costs_command(argv: list[str]) -> None:
     try:  # an unknown method name is a ValueError of the registry, before anything is built
         result = measure_step_costs(tuple(args.methods), args.centralized_baseline, args.per_agent_baseline,
                                     args.preset, args.num_agents, args.rounds, args.steps, args.warmup,
-                                    num_threads=args.num_threads)
+                                    num_threads=args.num_threads, prior_frames=args.prior_frames)
     except ValueError as error:
         raise SystemExit(f"clsdp bench step-costs: {error}") from None
     table = Table(title=f"training step over its baseline's, {args.preset} preset, median of {args.rounds} rounds")
@@ -141,6 +143,8 @@ def step_costs_command(argv: list[str]) -> None:
     table.add_column("ratio", justify="right")
     for name, ratio in result["train_step_ratio"].items():
         table.add_row(name, f"{ratio:.2f}x")
+    table.add_row(f"prior, one shifted view of one frame (over {args.per_agent_baseline})",
+                  f"{result['shifted_prior_view_ratio']:.5f}x")
     Console().print(table)
     if args.out is not None:
         write_step_costs(result, args.out)

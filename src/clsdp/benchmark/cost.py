@@ -22,7 +22,7 @@ horizon); a decentralized stage by its steps x the waves of agents (ceil(agents 
 core each); the joint policy by its steps x agents; an evaluation by episodes x horizon x agents,
 an upper bound: a failing episode runs to the horizon, a success ends sooner. A latent policy stage
 whose prior reads shifted frames (`latent_image_shift`) adds, per wave, the prior on SHIFTED_VIEWS - 1
-more views of every frame (`shifted_prior_frame_view`).
+more views of every frame (`shifted_prior_frame_view`: the stage-2 step scaled by a measured ratio, below).
 
 The evaluation's cost per executed agent-step comes from the six-task benchmark's first 16 cells
 (docs/results/benchmark_cpu/timeline.txt, 2026-12-15 to 12-19, 2 workers, 2-agent tasks): each
@@ -41,7 +41,8 @@ ratios of runs made side by side on the same CPU:
                benchmarks/step_costs.json` (`clsdp.bench.step_costs`; the file records the date and
                every round's seconds): each method's step over its baseline's, DP for a centralized
                method (it scales `joint_step_agent`), w/o CLS for a per-agent one (it scales
-               `stage2_step`)
+               `stage2_step`); in the same rounds, the frozen prior on one frame and one shifted
+               view over w/o CLS's step (it scales `stage2_step` into `shifted_prior_frame_view`)
 
 What the model does not know: other camera or image sizes, other machines, a different success
 rate, reading the real store (zarr images, 512-point clouds) rather than synthetic batches, and
@@ -68,26 +69,41 @@ CALIBRATION = "docs/results/liftbarrier_cpu/timeline.txt (LiftBarrier, 2026-12-1
 DEPTH_VS_DEMOS = 0.88
 """A depth re-render step's seconds over a recorded one's (6.54 s / 7.47 s, 109 steps, 2026-12-15)."""
 STEP_COSTS = CONFIG_DIR / STEP_COSTS_FILE
-"""benchmarks/step_costs.json: method -> its training step over its baseline's (DP when centralized,
-w/o CLS when per agent), written by `clsdp bench step-costs`. A file rather than a table here, so
-that no module but a method's own spells its name."""
-STEP_COSTS_SCHEMA = "clsdp.benchmark.step_costs/1"
+"""benchmarks/step_costs.json, written by `clsdp bench step-costs`: method -> its training step over its
+baseline's (DP when centralized, w/o CLS when per agent), and the shifted prior view's cost over w/o
+CLS's step. A file rather than a table here, so that no module but a method's own spells its name."""
+STEP_COSTS_SCHEMA = "clsdp.benchmark.step_costs/2"
+
+
+@dataclass(frozen=True)
+class StepCosts:
+    """What benchmarks/step_costs.json measured."""
+
+    train_step_ratio: dict[str, float]
+    """Method -> its training step over its baseline's (a method not listed: 1)."""
+    shifted_prior_view_ratio: float
+    """The frozen prior on one frame and one shifted view over the per-agent baseline's step."""
 
 
 @functools.cache
-def train_step_ratios(path: Path = STEP_COSTS) -> dict[str, float]:
-    """The measured ratios of `path` (empty when it is missing, e.g. an installed package: every
-    method is then costed as its baseline); ValueError for a file that does not parse or check."""
+def step_costs(path: Path = STEP_COSTS) -> StepCosts:
+    """The measured ratios of `path` (none when it is missing, e.g. an installed package: every method
+    is then costed as its baseline and the shifted prior cache as free); ValueError for a file that
+    does not parse or check."""
     if not path.is_file():
-        return {}
+        return StepCosts({}, 0.0)
     data = json.loads(path.read_text())
     if data.get("schema") != STEP_COSTS_SCHEMA:
         raise ValueError(f"{path}: schema {data.get('schema')!r} is not {STEP_COSTS_SCHEMA!r}")
     ratios = {str(name): float(ratio) for name, ratio in data["train_step_ratio"].items()}
-    bad = [name for name, ratio in ratios.items() if not ratio > 0]
+    bad = [f"train_step_ratio.{name}" for name, ratio in ratios.items() if not ratio > 0]
+    prior_view = data.get("shifted_prior_view_ratio")
+    if not isinstance(prior_view, int | float) or not prior_view > 0:
+        bad.append("shifted_prior_view_ratio")
     if bad:
-        raise ValueError(f"{path}: train_step_ratio.{bad[0]} must be > 0")
-    return ratios
+        raise ValueError(f"{path}: {bad[0]} must be a number > 0")
+    return StepCosts(ratios, float(prior_view))
+
 
 @dataclass(frozen=True)
 class CostModel:
@@ -105,15 +121,18 @@ class CostModel:
     """One agent's stage-2 step on one core: (1269 + 1082) / 2 / 8000."""
     joint_step_agent: float = 0.0719
     """A joint policy's step per agent, all cores: 1151 / 8000 / 2."""
-    shifted_prior_frame_view: float = 0.00134
-    """Seconds for the frozen prior on one frame and one shifted view (one core): CameraAlignment's
-    stage-2 prior cache, 8 views of 43 batches of 256 windows, 113 s and 121 s (agents 0 and 1 side
-    by side, 2026-12-21, their training logs); 117 / (8 x 10 900)."""
     eval_agent_step: float = 0.0139
     """Per agent and executed step of an evaluation episode (2 workers): the benchmark cells' median."""
     report: float = 10.0
-    train_step_ratio: dict[str, float] = field(default_factory=lambda: dict(train_step_ratios()))
+    train_step_ratio: dict[str, float] = field(default_factory=lambda: dict(step_costs().train_step_ratio))
     """Method -> its training step over its baseline's (`STEP_COSTS`; 1 for a method not listed)."""
+    shifted_prior_view_ratio: float = field(default_factory=lambda: step_costs().shifted_prior_view_ratio)
+    """The frozen prior on one frame and one shifted view over `stage2_step` (`STEP_COSTS`)."""
+
+    @property
+    def shifted_prior_frame_view(self) -> float:
+        """Seconds for the frozen prior on one frame and one shifted view (one core)."""
+        return self.stage2_step * self.shifted_prior_view_ratio
 
 
 def expert_steps(task: str, paths: BenchmarkPaths) -> float:

@@ -46,6 +46,7 @@ from clsdp.config import ExperimentConfig, config_differences, from_dict
 from clsdp.constants import GEOMETRY_OBS_KEYS
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import task_spec
+from clsdp.evaluation.journal import count_finished, journal_path
 from clsdp.evaluation.report import ReportError, build_report, render_markdown, report_dict
 from clsdp.evaluation.results import ResultsFileError, load_results, load_results_files
 from clsdp.experts.demos import demo_path
@@ -419,6 +420,10 @@ def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset:
     are those of policies trained with another recipe, where the file records their config)."""
     path = paths.results_file(step.task, step.method)
     if not path.is_file():
+        finished = min(count_finished(journal_path(path)), recipe.eval_episodes)
+        if finished:
+            return Check(False, f"episodes {finished}/{recipe.eval_episodes} (resumes)",
+                         left=1 - finished / recipe.eval_episodes)
         return Check(False, f"{recipe.eval_episodes} episode{'s' * (recipe.eval_episodes != 1)}")
     try:
         results = load_results(path)

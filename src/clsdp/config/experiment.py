@@ -102,10 +102,17 @@ def config_differences(trained: ExperimentConfig, wanted: ExperimentConfig, sect
                        ignore: typing.Iterable[str] = ()) -> list[tuple[str, Any, Any]]:
     """(dotted path, trained value, wanted value) of every field under the top-level `sections` where
     the two configs differ, in path order; paths in `ignore` are skipped."""
-    a, b = _leaves(to_dict(trained)), _leaves(to_dict(wanted))
     wanted_sections, skipped = set(sections), set(ignore)
-    paths = {p for p in a.keys() | b.keys() if p.split(".")[0] in wanted_sections and p not in skipped}
-    return [(p, a.get(p), b.get(p)) for p in sorted(paths) if a.get(p) != b.get(p)]
+    return [d for d in dict_differences(to_dict(trained), to_dict(wanted))
+            if d[0].split(".")[0] in wanted_sections and d[0] not in skipped]
+
+
+def dict_differences(a: dict[str, Any], b: dict[str, Any]) -> list[tuple[str, Any, Any]]:
+    """(dotted path, a's value, b's value) of every leaf where two nested dicts differ, in path order
+    (a leaf only one has reads None in the other)."""
+    flat_a, flat_b = _leaves(a), _leaves(b)
+    return [(p, flat_a.get(p), flat_b.get(p)) for p in sorted(flat_a.keys() | flat_b.keys())
+            if flat_a.get(p) != flat_b.get(p)]
 
 
 def _leaves(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:

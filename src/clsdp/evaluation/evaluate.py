@@ -5,7 +5,9 @@
 
 Seeds are `clsdp.seeds.eval_seeds` (disjoint from every demo seed); instructions are the
 held-out phrasings unless `--instruction-split train`. Writes one results file
-(`clsdp.eval/2`, see `clsdp.evaluation.results`) and optional mp4s next to it.
+(`clsdp.eval/2`, see `clsdp.evaluation.results`) and optional mp4s next to it. Finished episodes
+are journaled beside it until then, so the same command run again after a kill resumes
+(`clsdp.evaluation.journal`).
 
 `--seed-split demo` is a labelled diagnostic: it rolls out on the demo seeds 0, 1, ... (the
 scenes the policy was trained on, with the training phrasings unless told otherwise); its
@@ -20,6 +22,7 @@ from pathlib import Path
 from typing import Literal
 
 from clsdp.envs.registry import task_spec
+from clsdp.evaluation.journal import EvalJournal, journal_path, weights_identity
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.evaluation.rollout import RolloutSettings, evaluate
 from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, get_method
@@ -84,15 +87,27 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     )
     check_camera(args.checkpoint, method, spec.num_agents, (args.camera_height, args.camera_width))
     info = loader.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
-    episodes = evaluate(settings, seeds, args.workers)
     config = args_config(args)
+    journal = EvalJournal(journal_path(out), {
+        "config": {k: v for k, v in config.items() if k != "workers"}, "commit": git_commit(),
+        "weights": weights_identity(loader.deployed_checkpoints())})
+    finished, set_aside = journal.finished()
+    if set_aside:
+        print(f"clsdp eval: starting over: {set_aside}")
+    elif finished:
+        print(f"clsdp eval: resuming: {len(finished)} of {len(seeds)} episodes already in {journal.path}")
+    journal.start(keep=not set_aside)
+    done = {e.seed for e in finished}
+    rolled = evaluate(settings, [s for s in seeds if s not in done], args.workers, journal.append)
+    episodes = sorted(finished + [Episode(**dataclasses.asdict(e)) for e in rolled], key=lambda e: e.seed)
     results = EvalResults(
         task=spec.name, num_agents=spec.num_agents, method=method.name, method_label=method.label,
         preset=info["preset"], encoder=info["encoder"], checkpoint=str(args.checkpoint), config=config,
         commit=git_commit(), instruction_split=instruction_split, seed_split=args.seed_split,
         parameters=Parameters(deployment=info["deployment_parameters"], training_only=info["training_only_parameters"]),
-        episodes=tuple(Episode(**dataclasses.asdict(e)) for e in episodes),
+        episodes=tuple(episodes),
         dataset_fingerprint=info["dataset_fingerprint"], trained_config=info["trained_config"],
     )
     save_results(results, out)
+    journal.remove()
     return out, results

@@ -145,10 +145,17 @@ def _worker_episode(worker: tuple[gym.Env, Team, RolloutSettings], seed: int) ->
     return run_episode(env, team, settings, seed)
 
 
-def evaluate(settings: RolloutSettings, seeds: list[int], workers: int = 1) -> list[EpisodeResult]:
-    """Run every seed (in `workers` spawned processes); results sorted by seed.
+def evaluate(settings: RolloutSettings, seeds: list[int], workers: int = 1,
+             on_result: Callable[[EpisodeResult], None] | None = None) -> list[EpisodeResult]:
+    """Run every seed (in `workers` spawned processes); results sorted by seed. `on_result` is called
+    with each episode as it finishes (e.g. to journal it).
 
     Raises `clsdp.workers.WorkerStartError` if a worker cannot build its env or team.
     """
-    results = run_in_workers(_start_worker, (settings,), _worker_episode, seeds, workers, desc=f"eval {settings.task}")
+    results = []
+    for result in run_in_workers(_start_worker, (settings,), _worker_episode, seeds, workers,
+                                 desc=f"eval {settings.task}"):
+        if on_result is not None:
+            on_result(result)
+        results.append(result)
     return sorted(results, key=lambda r: r.seed)

@@ -28,14 +28,14 @@ SHIFTED_VIEWS = 8
 
 @torch.no_grad()
 def prior_statistics(prior: ContextualizerPrior, dataset: Dataset, batch_size: int = 256, shift: int = 0,
-                     views: int = 1) -> tuple[np.ndarray, np.ndarray]:
+                     views: int = 1, progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """(mu, log sigma), each (S, views, Z) float32, of every sample's current frame of a windowed agent
     dataset; with shift > 0 each view is the frame shifted by up to `shift` pixels (random_shift).
-    Every frame is read once, whatever the number of views."""
+    Every frame is read once, whatever the number of views; `progress` shows a bar over the batches."""
     prior.eval()
     device = next(prior.parameters()).device
     mus, log_stds = [], []
-    for lo in tqdm(range(0, len(dataset), batch_size), desc="prior cache", leave=False):
+    for lo in tqdm(range(0, len(dataset), batch_size), desc="prior cache", leave=False, disable=not progress):
         samples = [dataset.current_frame(i) for i in range(lo, min(lo + batch_size, len(dataset)))]
         images = torch.stack([image for image, _ in samples]).to(device)  # (b, 3, h, w)
         texts = [text for _, text in samples]

@@ -106,12 +106,15 @@ class TeamLoader:
     def __call__(self) -> Team:
         return self.spec.make_team(load_policies(self.run_dir, self.spec, self.num_agents, self.settings), self.num_agents)
 
+    def deployed_checkpoints(self) -> list[Path]:
+        """The checkpoint folder each deployed policy loads (the latest of its run)."""
+        return [latest_method_checkpoint(d, self.method) for d in policy_run_dirs(self.run_dir, self.spec, self.num_agents)]
+
     def describe(self) -> dict[str, Any]:
         """Preset, encoder name, parameter counts, training data and the deployed stage's config (the
         first policy's) of the run; loads it, so a bad run fails early."""
         team = self()
-        first = latest_method_checkpoint(policy_run_dirs(self.run_dir, self.spec, self.num_agents)[0], self.method)
-        cfg = read_checkpoint_config(first)[0]
+        cfg = read_checkpoint_config(self.deployed_checkpoints()[0])[0]
         return {
             "preset": cfg.preset,
             "encoder": self.spec.encoder_description(cfg),

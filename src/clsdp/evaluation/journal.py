@@ -1,0 +1,97 @@
+"""The finished episodes of an evaluation that has not written its results file yet, so that a killed
+`clsdp eval` resumes where it stopped.
+
+Episodes depend only on their seeds (`clsdp.evaluation.rollout`), so an evaluation can be split
+across runs: each finished episode is appended, as one JSON line, to `<out>.partial.jsonl` beside
+the results file, after a first line naming the evaluation (its arguments but the worker count,
+the code's commit and each deployed checkpoint's weights file with its size and modification
+time). A later run of the same evaluation reads the episodes back and rolls out only the other
+seeds; a journal of another evaluation (other arguments, code or weights) is set aside and the
+evaluation starts over, saying which entry differs. The journal is removed once the results file
+is written. A line cut short by a kill is ignored.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from clsdp.config import dict_differences
+from clsdp.evaluation.results import Episode
+
+SCHEMA = "clsdp.eval_journal/1"
+
+
+def journal_path(results_file: Path) -> Path:
+    """Where the evaluation writing `results_file` keeps its finished episodes."""
+    return results_file.with_name(results_file.name + ".partial.jsonl")
+
+
+def weights_identity(checkpoints: list[Path]) -> dict[str, dict[str, int]]:
+    """Each checkpoint folder's files -> their size and modification time (a retrained or replaced
+    checkpoint differs)."""
+    files = sorted(p for checkpoint in checkpoints for p in checkpoint.iterdir() if p.is_file())
+    return {str(f): {"bytes": f.stat().st_size, "mtime_ns": f.stat().st_mtime_ns} for f in files}
+
+
+class EvalJournal:
+    """The journal of one evaluation, named by `identity` (JSON-ready data)."""
+
+    def __init__(self, path: Path, identity: dict[str, Any]) -> None:
+        self.path = path
+        self.identity = json.loads(json.dumps(identity))  # as it reads back
+
+    def finished(self) -> tuple[list[Episode], str]:
+        """(episodes an earlier run of this evaluation finished, why none are kept: "" when the journal
+        is this evaluation's or missing, else what differs)."""
+        if not self.path.is_file():
+            return [], ""
+        lines = self.path.read_text().splitlines()
+        try:
+            header = json.loads(lines[0])
+        except (IndexError, json.JSONDecodeError):
+            return [], f"{self.path}: no readable header"
+        if header.get("schema") != SCHEMA:
+            return [], f"{self.path}: schema {header.get('schema')!r} is not {SCHEMA!r}"
+        recorded = header.get("identity")
+        differences = dict_differences(recorded if isinstance(recorded, dict) else {}, self.identity)
+        if differences:
+            path, old, new = differences[0]
+            return [], f"{self.path} belongs to another evaluation ({path}: {old!r}, now {new!r})"
+        episodes: dict[int, Episode] = {}
+        for line in lines[1:]:
+            try:
+                episode = Episode(**json.loads(line))
+            except (json.JSONDecodeError, TypeError):  # a line cut short by a kill
+                continue
+            episodes[episode.seed] = episode
+        return list(episodes.values()), ""
+
+    def start(self, keep: bool) -> None:
+        """Begin the journal: keep its episodes (`keep`) or write it anew with this evaluation's header."""
+        if keep and self.path.is_file():
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        tmp.write_text(json.dumps({"schema": SCHEMA, "identity": self.identity}) + "\n")
+        os.replace(tmp, self.path)
+
+    def append(self, episode: Any) -> None:
+        """Record a finished episode (a dataclass with `Episode`'s fields; flushed to disk before returning)."""
+        with self.path.open("a") as f:
+            f.write(json.dumps(dataclasses.asdict(episode)) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+    def remove(self) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+def count_finished(path: Path) -> int:
+    """Episode lines of a journal (what `clsdp benchmark --plan` shows; 0 when there is none)."""
+    if not path.is_file():
+        return 0
+    return sum(1 for line in path.read_text().splitlines()[1:] if line.endswith("}"))
