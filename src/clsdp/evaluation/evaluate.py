@@ -91,15 +91,7 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     journal = EvalJournal(journal_path(out), {
         "config": {k: v for k, v in config.items() if k != "workers"}, "commit": git_commit(),
         "weights": weights_identity(loader.deployed_checkpoints())})
-    finished, set_aside = journal.finished()
-    if set_aside:
-        print(f"clsdp eval: starting over: {set_aside}")
-    elif finished:
-        print(f"clsdp eval: resuming: {len(finished)} of {len(seeds)} episodes already in {journal.path}")
-    journal.start(keep=not set_aside)
-    done = {e.seed for e in finished}
-    rolled = evaluate(settings, [s for s in seeds if s not in done], args.workers, journal.append)
-    episodes = sorted(finished + [Episode(**dataclasses.asdict(e)) for e in rolled], key=lambda e: e.seed)
+    episodes = _episodes_resuming(journal, settings, seeds, args.workers)
     results = EvalResults(
         task=spec.name, num_agents=spec.num_agents, method=method.name, method_label=method.label,
         preset=info["preset"], encoder=info["encoder"], checkpoint=str(args.checkpoint), config=config,
@@ -111,3 +103,16 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     save_results(results, out)
     journal.remove()
     return out, results
+
+
+def _episodes_resuming(journal: EvalJournal, settings: RolloutSettings, seeds: list[int], workers: int) -> list[Episode]:
+    """Every seed's episode, sorted by seed: those `journal` already holds, the others rolled out (and journaled)."""
+    finished, set_aside = journal.finished()
+    if set_aside:
+        print(f"clsdp eval: starting over: {set_aside}")
+    elif finished:
+        print(f"clsdp eval: resuming: {len(finished)} of {len(seeds)} episodes already in {journal.path}")
+    journal.start(keep=not set_aside)
+    done = {e.seed for e in finished}
+    rolled = evaluate(settings, [s for s in seeds if s not in done], workers, journal.append)
+    return sorted(finished + [Episode(**dataclasses.asdict(e)) for e in rolled], key=lambda e: e.seed)
