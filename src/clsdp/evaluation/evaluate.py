@@ -87,15 +87,15 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     )
     check_camera(args.checkpoint, method, spec.num_agents, (args.camera_height, args.camera_width))
     info = loader.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
-    config = args_config(args)
+    config, commit = args_config(args), git_commit()
     journal = EvalJournal(journal_path(out), {
-        "config": {k: v for k, v in config.items() if k != "workers"}, "commit": git_commit(),
+        "config": {k: v for k, v in config.items() if k != "workers"}, "commit": commit,
         "weights": weights_identity(loader.deployed_checkpoints())})
     episodes = _episodes_resuming(journal, settings, seeds, args.workers)
     results = EvalResults(
         task=spec.name, num_agents=spec.num_agents, method=method.name, method_label=method.label,
         preset=info["preset"], encoder=info["encoder"], checkpoint=str(args.checkpoint), config=config,
-        commit=git_commit(), instruction_split=instruction_split, seed_split=args.seed_split,
+        commit=commit, instruction_split=instruction_split, seed_split=args.seed_split,
         parameters=Parameters(deployment=info["deployment_parameters"], training_only=info["training_only_parameters"]),
         episodes=tuple(episodes),
         dataset_fingerprint=info["dataset_fingerprint"], trained_config=info["trained_config"],

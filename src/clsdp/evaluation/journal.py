@@ -33,8 +33,8 @@ def journal_path(results_file: Path) -> Path:
 def weights_identity(checkpoints: list[Path]) -> dict[str, dict[str, int]]:
     """Each checkpoint folder's files -> their size and modification time (a retrained or replaced
     checkpoint differs)."""
-    files = sorted(p for checkpoint in checkpoints for p in checkpoint.iterdir() if p.is_file())
-    return {str(f): {"bytes": f.stat().st_size, "mtime_ns": f.stat().st_mtime_ns} for f in files}
+    stats = {f: f.stat() for checkpoint in checkpoints for f in sorted(checkpoint.iterdir()) if f.is_file()}
+    return {str(f): {"bytes": stat.st_size, "mtime_ns": stat.st_mtime_ns} for f, stat in stats.items()}
 
 
 class EvalJournal:
