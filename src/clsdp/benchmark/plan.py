@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import Literal
 
 from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe, load_config
-from clsdp.config import ExperimentConfig, config_differences, from_dict
+from clsdp.config import CADENCE_FIELDS, ExperimentConfig, config_differences, from_dict
 from clsdp.constants import GEOMETRY_OBS_KEYS
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import task_spec
@@ -386,7 +386,7 @@ def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: Ben
     return Check(reached == final, f"{reached}/{final}", left=1 - reached / final)
 
 
-TRAINING_CADENCE = ("steps", "epochs", "eval_every", "checkpoint_every", "log_every", "num_workers", "seed")
+TRAINING_CADENCE = (*CADENCE_FIELDS, "seed")
 """`TrainConfig` fields that do not change what a finished stage learned from the recipe (steps are
 checked on their own; the benchmark's seed is the benchmark's)."""
 

@@ -25,10 +25,10 @@ from clsdp.config.models import (
     UNetConfig,
 )
 from clsdp.config.presets import PRESETS, PresetName, cpu_preset, paper_preset
-from clsdp.config.training import EMAConfig, TrainConfig
+from clsdp.config.training import CADENCE_FIELDS, EMAConfig, TrainConfig
 
 __all__ = [
-    "PRESETS", "ActionExpertConfig", "PresetName", "ContextualizerConfig", "DiffusionConfig", "EMAConfig", "ExperimentConfig",
+    "CADENCE_FIELDS", "PRESETS", "ActionExpertConfig", "PresetName", "ContextualizerConfig", "DiffusionConfig", "EMAConfig", "ExperimentConfig",
     "ImageHeadConfig", "PriorEncoderConfig", "ResNetConfig", "TaskDims", "TrainConfig", "UNetConfig",
     "apply_overrides", "config_differences", "dict_differences", "cpu_preset", "from_dict", "paper_preset", "save_config", "to_dict",
 ]

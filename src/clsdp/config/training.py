@@ -4,6 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+CADENCE_FIELDS = ("steps", "epochs", "eval_every", "checkpoint_every", "log_every", "num_workers")
+"""`TrainConfig` fields that set how long a run trains and how often it logs, validates and
+checkpoints, not what a step does: a resumed run may change them (a longer `steps` stretches the
+cosine decay from the resume point on)."""
+
 
 @dataclass
 class EMAConfig:

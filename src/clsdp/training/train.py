@@ -30,7 +30,7 @@ import tyro
 from accelerate import Accelerator
 
 from clsdp.atomic import atomic_write
-from clsdp.config import PRESETS, ExperimentConfig, PresetName, apply_overrides
+from clsdp.config import CADENCE_FIELDS, PRESETS, ExperimentConfig, PresetName, apply_overrides, config_differences
 from clsdp.methods import DEFAULT_METHOD, MethodName, MethodSpec, StageName, configure, get_method
 from clsdp.methods.spec import DataView
 from clsdp.runs.checkpoints import check_compatible, checkpoint_entry, read_checkpoint_config
@@ -116,7 +116,9 @@ def _agents(job: TrainJob, spec: MethodSpec, num_agents: int) -> list[int | None
     return [int(job.agent)]
 
 
-def _check_resume(job: TrainJob, run_dir: Path, cfg: ExperimentConfig, data: TrainingData) -> None:
+def _check_resume(job: TrainJob, spec: MethodSpec, run_dir: Path, cfg: ExperimentConfig, data: TrainingData) -> None:
+    """Refuse to resume a checkpoint of another method, task size, dataset or stage config (its
+    optimizer settings and models; the cadence fields `CADENCE_FIELDS` may change)."""
     last = latest_checkpoint(run_dir)
     if job.resume and last is not None:
         found = read_checkpoint_config(last)[0]
@@ -124,6 +126,14 @@ def _check_resume(job: TrainJob, run_dir: Path, cfg: ExperimentConfig, data: Tra
         if found.method != cfg.method:
             raise TrainError(f"--resume: {last} is a {found.method!r} run, not {cfg.method!r}")
         _check_same_data(last, data, job.dataset, f"delete {run_dir} to train it again (--resume)")
+        field = spec.train_field(job.stage)
+        differences = config_differences(found, cfg, spec.config_sections(job.stage),
+                                         ignore=[f"{field}.{name}" for name in CADENCE_FIELDS])
+        if differences:
+            shown = "; ".join(f"{path} = {old!r} there, {new!r} now" for path, old, new in differences[:3])
+            more = f" and {len(differences) - 3} more" if len(differences) > 3 else ""
+            raise TrainError(f"--resume: {last} was trained with other settings ({shown}{more}): resume with "
+                             f"its settings, or delete {run_dir} to train it again")
 
 
 def _previous_checkpoint(job: TrainJob, spec: MethodSpec, agent: int | None) -> Path | None:
@@ -171,7 +181,7 @@ def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int
     """Train `job.stage` of one agent (or the joint policy); returns the run summary (also summary.json)."""
     data = open_training_data(job.dataset, spec.data_view, agent, cfg.dims, job.synthetic_samples, spec.dataset_keys)
     run_dir = stage_run_dir(job.out, spec, job.stage, agent)
-    _check_resume(job, run_dir, cfg, data)
+    _check_resume(job, spec, run_dir, cfg, data)
     previous = _previous_checkpoint(job, spec, agent)
     _check_same_data(previous, data, job.dataset, "train that stage again on this dataset")
     seed_initialization(spec.train_config(cfg, job.stage).seed, agent)
