@@ -10,8 +10,9 @@ import pytest
 
 import clsdp.evaluation.evaluate as evaluate_module
 from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
-from clsdp.evaluation.journal import EvalJournal, count_finished, journal_path
+from clsdp.evaluation.journal import EvalJournal, journal_path, resumable_episodes
 from clsdp.evaluation.results import Episode, load_results
+from clsdp.provenance import git_commit
 from clsdp.seeds import eval_seeds
 
 REAL_EVALUATE = evaluate_module.evaluate
@@ -39,7 +40,7 @@ def test_a_killed_evaluation_resumes_with_the_missing_seeds_only(run_root: Path,
     monkeypatch.setattr(evaluate_module, "evaluate", killed_after_one)
     with pytest.raises(Killed):
         run_evaluation(_args(run_root, out))
-    assert not out.exists() and count_finished(journal_path(out)) == 1
+    assert not out.exists() and resumable_episodes(journal_path(out), git_commit()) == (1, "")
 
     def spy(settings, seeds, workers, on_result):
         asked.append(list(seeds))
@@ -69,7 +70,7 @@ def test_the_journal_keeps_its_own_evaluations_episodes_and_ignores_a_line_cut_s
     with path.open("a") as f:
         f.write('{"seed": 7, "instr')  # the kill
     again = EvalJournal(path, {"config": {"episodes": 3, "sampler": None}, "weights": {"w": {"bytes": 1}}})
-    assert again.finished() == ([_episode(5), _episode(6)], "") and count_finished(path) == 2
+    assert again.finished() == ([_episode(5), _episode(6)], "")
     journal.remove()
     assert not path.exists()
 
@@ -86,3 +87,20 @@ def test_a_journal_of_another_evaluation_is_set_aside_naming_what_differs(tmp_pa
     assert retrained.finished() == ([], "") and json.loads(path.read_text())["identity"] == retrained.identity
     path.write_text("not json\n")
     assert EvalJournal(path, {}).finished() == ([], f"{path}: no readable header")
+
+
+def test_the_plan_counts_a_journals_episodes_only_while_its_commit_and_weights_stand(tmp_path: Path) -> None:
+    path, weights = tmp_path / "r.json.partial.jsonl", tmp_path / "ema.safetensors"
+    weights.write_bytes(b"12345")
+    identity = {"commit": "a" * 40, "weights": {str(weights): {"bytes": 5, "mtime_ns": weights.stat().st_mtime_ns}}}
+    journal = EvalJournal(path, identity)
+    journal.start(keep=True)
+    journal.append(_episode(1))
+    journal.append(_episode(2))
+    assert resumable_episodes(path, "a" * 40) == (2, "")
+    assert resumable_episodes(path, "b" * 40) == (0, "written at commit aaaaaaaaaaaa")
+    weights.write_bytes(b"123456")  # retrained
+    assert resumable_episodes(path, "a" * 40) == (0, "its checkpoints changed since")
+    weights.unlink()
+    assert resumable_episodes(path, "a" * 40) == (0, "its checkpoints changed since")
+    assert resumable_episodes(tmp_path / "none.jsonl", "a" * 40) == (0, "")

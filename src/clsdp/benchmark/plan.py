@@ -46,12 +46,12 @@ from clsdp.config import CADENCE_FIELDS, ExperimentConfig, config_differences, f
 from clsdp.constants import GEOMETRY_OBS_KEYS
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import task_spec
-from clsdp.evaluation.journal import count_finished, journal_path
+from clsdp.evaluation.journal import journal_path, resumable_episodes
 from clsdp.evaluation.report import ReportError, build_report, render_markdown, report_dict
 from clsdp.evaluation.results import ResultsFileError, load_results, load_results_files
 from clsdp.experts.demos import demo_path
 from clsdp.methods import MethodSpec, get_method
-from clsdp.provenance import PROGRAM
+from clsdp.provenance import PROGRAM, git_commit
 from clsdp.runs.checkpoints import CheckpointError, checkpoint_json, read_checkpoint_config
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
 
@@ -420,11 +420,14 @@ def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset:
     are those of policies trained with another recipe, where the file records their config)."""
     path = paths.results_file(step.task, step.method)
     if not path.is_file():
-        finished = min(count_finished(journal_path(path)), recipe.eval_episodes)
+        journal = journal_path(path)
+        finished, set_aside = resumable_episodes(journal, git_commit()) if journal.is_file() else (0, "")
+        finished = min(finished, recipe.eval_episodes)
         if finished:
             return Check(False, f"episodes {finished}/{recipe.eval_episodes} (resumes)",
                          left=1 - finished / recipe.eval_episodes)
-        return Check(False, f"{recipe.eval_episodes} episode{'s' * (recipe.eval_episodes != 1)}")
+        aside = f" (its journal is set aside: {set_aside})" if set_aside else ""
+        return Check(False, f"{recipe.eval_episodes} episode{'s' * (recipe.eval_episodes != 1)}{aside}")
     try:
         results = load_results(path)
     except ResultsFileError as error:

@@ -33,7 +33,11 @@ def journal_path(results_file: Path) -> Path:
 def weights_identity(checkpoints: list[Path]) -> dict[str, dict[str, int]]:
     """Each checkpoint folder's files -> their size and modification time (a retrained or replaced
     checkpoint differs)."""
-    stats = {f: f.stat() for checkpoint in checkpoints for f in sorted(checkpoint.iterdir()) if f.is_file()}
+    return _file_stats([f for checkpoint in checkpoints for f in sorted(checkpoint.iterdir()) if f.is_file()])
+
+
+def _file_stats(files: list[Path]) -> dict[str, dict[str, int]]:
+    stats = {f: f.stat() for f in files}
     return {str(f): {"bytes": stat.st_size, "mtime_ns": stat.st_mtime_ns} for f, stat in stats.items()}
 
 
@@ -90,8 +94,24 @@ class EvalJournal:
         self.path.unlink(missing_ok=True)
 
 
-def count_finished(path: Path) -> int:
-    """Episode lines of a journal (what `clsdp benchmark --plan` shows; 0 when there is none)."""
+def resumable_episodes(path: Path, commit: str) -> tuple[int, str]:
+    """(episode lines of a journal that its evaluation run again at `commit` would keep, why it would
+    set them aside: "" when it resumes or there is no journal). What `clsdp benchmark --plan` shows;
+    it checks the code's commit and the recorded weights files, not the arguments (the runner's own)."""
     if not path.is_file():
-        return 0
-    return sum(1 for line in path.read_text().splitlines()[1:] if line.endswith("}"))
+        return 0, ""
+    lines = path.read_text().splitlines()
+    try:
+        identity = json.loads(lines[0])["identity"]
+        recorded_weights = dict(identity.get("weights", {}))
+    except (IndexError, KeyError, TypeError, ValueError, AttributeError):
+        return 0, "no readable header"
+    if identity.get("commit") != commit:
+        return 0, f"written at commit {str(identity.get('commit'))[:12]}"
+    try:
+        current_weights = _file_stats([Path(f) for f in recorded_weights])
+    except OSError:
+        current_weights = {}
+    if current_weights != recorded_weights:
+        return 0, "its checkpoints changed since"
+    return sum(1 for line in lines[1:] if line.endswith("}")), ""
