@@ -1,4 +1,5 @@
-"""Where a result came from: the checkout's commit, recorded in results, reports and exports."""
+"""Where a result came from: the checkout's commit, recorded in results, reports and exports, and the
+package's code version (its git tree), which names an evaluation's journal."""
 
 from __future__ import annotations
 
@@ -16,6 +17,16 @@ def git_commit() -> str:
     """The checkout's HEAD sha, or "unknown" outside a git checkout."""
     try:
         return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def package_tree() -> str:
+    """The git tree hash of the clsdp package at HEAD, or "unknown" outside a git checkout: it changes
+    with the package's code only, not with commits of docs, results or tests."""
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD:./"], capture_output=True, text=True, check=True,
                               cwd=Path(__file__).parent).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

@@ -24,7 +24,7 @@ from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.journal import EvalJournal, journal_path
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.methods import DEFAULT_METHOD, METHODS, configure
-from clsdp.provenance import git_commit
+from clsdp.provenance import package_tree
 from clsdp.runs.layout import CONFIG_FILE, DATASET_FINGERPRINT, checkpoint_path, stage_run_dir
 from helpers.demo_files import write_demo_file
 
@@ -156,16 +156,16 @@ def test_an_evaluation_killed_midway_shows_its_journaled_episodes(tmp_path: Path
     config = load_config("cpu").select(("LiftBarrier",))
     paths = BenchmarkPaths.of(config, tmp_path)
     journal = EvalJournal(journal_path(paths.results_file("LiftBarrier", DEFAULT_METHOD)),
-                          {"config": {}, "commit": git_commit()})
+                          {"config": {}, "code": package_tree()})
     journal.start(keep=True)
     for k in range(37):
         journal.append(Episode(seed=1_000_000 + k, instruction="lift", success_once=False, success_at_end=False,
                                length=5, success_original_once=False))
     status = make_plan(config, paths).status[f"LiftBarrier/{DEFAULT_METHOD}/eval"]
     assert (status.state, status.detail, status.left) == (TODO, "episodes 37/100 (resumes)", pytest.approx(0.63))
-    EvalJournal(journal.path, {"config": {}, "commit": "f" * 40}).start(keep=False)  # of another commit
+    EvalJournal(journal.path, {"config": {}, "code": "f" * 40}).start(keep=False)  # of another commit
     status = make_plan(config, paths).status[f"LiftBarrier/{DEFAULT_METHOD}/eval"]
-    assert status.detail == "100 episodes (its journal is set aside: written at commit ffffffffffff)"
+    assert status.detail == "100 episodes (its journal is set aside: written by other code (package tree ffffffffffff))"
 
 
 def test_a_cell_trained_on_other_demos_than_the_dataset_is_a_conflict(tmp_path: Path) -> None:

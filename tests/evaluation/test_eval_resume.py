@@ -12,7 +12,7 @@ import clsdp.evaluation.evaluate as evaluate_module
 from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
 from clsdp.evaluation.journal import EvalJournal, journal_path, resumable_episodes
 from clsdp.evaluation.results import Episode, load_results
-from clsdp.provenance import git_commit
+from clsdp.provenance import package_tree
 from clsdp.seeds import eval_seeds
 
 REAL_EVALUATE = evaluate_module.evaluate
@@ -40,7 +40,7 @@ def test_a_killed_evaluation_resumes_with_the_missing_seeds_only(run_root: Path,
     monkeypatch.setattr(evaluate_module, "evaluate", killed_after_one)
     with pytest.raises(Killed):
         run_evaluation(_args(run_root, out))
-    assert not out.exists() and resumable_episodes(journal_path(out), git_commit()) == (1, "")
+    assert not out.exists() and resumable_episodes(journal_path(out), package_tree()) == (1, "")
 
     def spy(settings, seeds, workers, on_result):
         asked.append(list(seeds))
@@ -89,16 +89,16 @@ def test_a_journal_of_another_evaluation_is_set_aside_naming_what_differs(tmp_pa
     assert EvalJournal(path, {}).finished() == ([], f"{path}: no readable header")
 
 
-def test_the_plan_counts_a_journals_episodes_only_while_its_commit_and_weights_stand(tmp_path: Path) -> None:
+def test_the_plan_counts_a_journals_episodes_only_while_its_code_and_weights_stand(tmp_path: Path) -> None:
     path, weights = tmp_path / "r.json.partial.jsonl", tmp_path / "ema.safetensors"
     weights.write_bytes(b"12345")
-    identity = {"commit": "a" * 40, "weights": {str(weights): {"bytes": 5, "mtime_ns": weights.stat().st_mtime_ns}}}
+    identity = {"code": "a" * 40, "weights": {str(weights): {"bytes": 5, "mtime_ns": weights.stat().st_mtime_ns}}}
     journal = EvalJournal(path, identity)
     journal.start(keep=True)
     journal.append(_episode(1))
     journal.append(_episode(2))
     assert resumable_episodes(path, "a" * 40) == (2, "")
-    assert resumable_episodes(path, "b" * 40) == (0, "written at commit aaaaaaaaaaaa")
+    assert resumable_episodes(path, "b" * 40) == (0, "written by other code (package tree aaaaaaaaaaaa)")
     weights.write_bytes(b"123456")  # retrained
     assert resumable_episodes(path, "a" * 40) == (0, "its checkpoints changed since")
     weights.unlink()

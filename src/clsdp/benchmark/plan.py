@@ -51,7 +51,7 @@ from clsdp.evaluation.report import ReportError, build_report, render_markdown, 
 from clsdp.evaluation.results import ResultsFileError, load_results, load_results_files
 from clsdp.experts.demos import demo_path
 from clsdp.methods import MethodSpec, get_method
-from clsdp.provenance import PROGRAM, git_commit
+from clsdp.provenance import PROGRAM, package_tree
 from clsdp.runs.checkpoints import CheckpointError, checkpoint_json, read_checkpoint_config
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
 
@@ -421,7 +421,7 @@ def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset:
     path = paths.results_file(step.task, step.method)
     if not path.is_file():
         journal = journal_path(path)
-        finished, set_aside = resumable_episodes(journal, git_commit()) if journal.is_file() else (0, "")
+        finished, set_aside = resumable_episodes(journal, package_tree()) if journal.is_file() else (0, "")
         finished = min(finished, recipe.eval_episodes)
         if finished:
             return Check(False, f"episodes {finished}/{recipe.eval_episodes} (resumes)",

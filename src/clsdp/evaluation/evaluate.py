@@ -27,7 +27,7 @@ from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_resu
 from clsdp.evaluation.rollout import RolloutSettings, evaluate
 from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, get_method
 from clsdp.models.action_expert import LatentFrom
-from clsdp.provenance import args_config, git_commit
+from clsdp.provenance import args_config, git_commit, package_tree
 from clsdp.runs.team import TeamLoader, check_camera
 from clsdp.seeds import check_demo_seeds, eval_seeds
 
@@ -89,7 +89,7 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     info = loader.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
     config, commit = args_config(args), git_commit()
     journal = EvalJournal(journal_path(out), {
-        "config": {k: v for k, v in config.items() if k != "workers"}, "commit": commit,
+        "config": {k: v for k, v in config.items() if k != "workers"}, "code": package_tree(),
         "weights": weights_identity(loader.deployed_checkpoints())})
     episodes = _episodes_resuming(journal, settings, seeds, args.workers)
     results = EvalResults(

@@ -4,8 +4,8 @@
 Episodes depend only on their seeds (`clsdp.evaluation.rollout`), so an evaluation can be split
 across runs: each finished episode is appended, as one JSON line, to `<out>.partial.jsonl` beside
 the results file, after a first line naming the evaluation (its arguments but the worker count,
-the code's commit and each deployed checkpoint's weights file with its size and modification
-time). A later run of the same evaluation reads the episodes back and rolls out only the other
+the package's code version, `provenance.package_tree`, so that a commit of docs or results
+leaves it, and each deployed checkpoint's weights file with its size and modification time). A later run of the same evaluation reads the episodes back and rolls out only the other
 seeds; a journal of another evaluation (other arguments, code or weights) is set aside and the
 evaluation starts over, saying which entry differs. The journal is removed once the results file
 is written. A line cut short by a kill is ignored.
@@ -94,10 +94,11 @@ class EvalJournal:
         self.path.unlink(missing_ok=True)
 
 
-def resumable_episodes(path: Path, commit: str) -> tuple[int, str]:
-    """(episode lines of a journal that its evaluation run again at `commit` would keep, why it would
-    set them aside: "" when it resumes or there is no journal). What `clsdp benchmark --plan` shows;
-    it checks the code's commit and the recorded weights files, not the arguments (the runner's own)."""
+def resumable_episodes(path: Path, code: str) -> tuple[int, str]:
+    """(episode lines of a journal that its evaluation run again with package code `code` would keep,
+    why it would set them aside: "" when it resumes or there is no journal). What `clsdp benchmark
+    --plan` shows; it checks the code version and the recorded weights files, not the arguments
+    (the runner's own)."""
     if not path.is_file():
         return 0, ""
     lines = path.read_text().splitlines()
@@ -106,8 +107,8 @@ def resumable_episodes(path: Path, commit: str) -> tuple[int, str]:
         recorded_weights = dict(identity.get("weights", {}))
     except (IndexError, KeyError, TypeError, ValueError, AttributeError):
         return 0, "no readable header"
-    if identity.get("commit") != commit:
-        return 0, f"written at commit {str(identity.get('commit'))[:12]}"
+    if identity.get("code") != code:
+        return 0, f"written by other code (package tree {str(identity.get('code'))[:12]})"
     try:
         current_weights = _file_stats([Path(f) for f in recorded_weights])
     except OSError:
