@@ -48,6 +48,18 @@ def test_rows_conditions_and_pairs(tmp_path: Path, capsys: pytest.CaptureFixture
     assert out.with_suffix(".md").read_text() == before  # deterministic
 
 
+def test_two_files_of_one_method_and_settings_are_told_apart_by_folder(tmp_path: Path) -> None:
+    new, old = _results(tmp_path / "benchmark" / "cell.json", {0}), _results(tmp_path / "archived" / "cell.json", set())
+    out = tmp_path / "cmp"
+    comparison_command(["--results", str(new), str(old), "--out", str(out)])
+    names = [row["name"] for row in json.loads(out.with_suffix(".json").read_text())["rows"]]
+    assert names == ["CLS-DP (ours) [benchmark]", "CLS-DP (ours) [archived]"]
+    other = _results(tmp_path / "benchmark" / "other.json", set())
+    comparison_command(["--results", str(new), str(other), "--out", str(out)])
+    names = [row["name"] for row in json.loads(out.with_suffix(".json").read_text())["rows"]]
+    assert names == ["CLS-DP (ours) [cell]", "CLS-DP (ours) [other]"]
+
+
 @pytest.mark.parametrize(("other", "message"), [
     ({"task": "PlaceFood"}, "task 'PlaceFood'"),
     ({"seeds": range(1, 11)}, "other seeds than"),

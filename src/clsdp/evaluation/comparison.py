@@ -84,11 +84,24 @@ def row_name(results: EvalResults) -> str:
     return ", ".join([results.method_label, *changed])
 
 
-def _row(path: Path, results: EvalResults, episodes_in_file: int) -> Row:
+def _row(path: Path, name: str, results: EvalResults, episodes_in_file: int) -> Row:
     has_original = all(e.success_original_once is not None for e in results.episodes)
     original = success_cell(str(path), results, "success_original_once") if has_original else None
-    return Row(row_name(results), results.checkpoint, success_cell(str(path), results), original,
+    return Row(name, results.checkpoint, success_cell(str(path), results), original,
                tuple(condition_progress(results.episodes)), episodes_in_file)
+
+
+def _distinct_names(loaded: Sequence[tuple[Path, EvalResults]]) -> list[str]:
+    """Each file's `row_name`; names that repeat get their file's folder in brackets (its file name
+    where the folders are alike too), e.g. "CLS-DP (ours) [benchmark_cpu_unshifted_z]"."""
+    names = [row_name(results) for _, results in loaded]
+    distinct = []
+    for name, (path, _) in zip(names, loaded, strict=True):
+        alike = [p for n, (p, _) in zip(names, loaded, strict=True) if n == name]
+        folders = {p.parent.name for p in alike}
+        tag = path.parent.name if len(folders) == len(alike) else path.stem
+        distinct.append(f"{name} [{tag}]" if len(alike) > 1 else name)
+    return distinct
 
 
 def _pair(first: int, a: EvalResults, second: int, b: EvalResults) -> Pair:
@@ -119,7 +132,8 @@ def build_comparison(loaded: Sequence[tuple[Path, EvalResults]], common_seeds: b
                               "--common-seeds, on the seeds they share")
         seeds &= theirs
     kept = [dataclasses.replace(r, episodes=tuple(e for e in r.episodes if e.seed in seeds)) for _, r in loaded]
-    rows = tuple(_row(p, k, len(r.episodes)) for (p, r), k in zip(loaded, kept, strict=True))
+    rows = tuple(_row(p, name, k, len(r.episodes))
+                 for (p, r), k, name in zip(loaded, kept, _distinct_names(loaded), strict=True))
     numbered = list(enumerate(kept, 1))
     return Comparison(first.task, rows,
                       tuple(_pair(i, a, j, b) for (i, a), (j, b) in itertools.combinations(numbered, 2)))
