@@ -10,12 +10,16 @@ images, the cpu preset, 2 workers; each duration is the gap to the next stamp):
     CLS-DP    1082 s  stage 2, 8000 steps, both agents side by side
     DP        1151 s  the joint policy, 8000 steps, one process with two threads
 
-and, from the file's second run (2026-12-15, after the prior's fusion became joint self-attention
-over [query; text; image], issue 11; the first run's 330 s is the older, cheaper prior's):
+giving the per-unit costs below. CLS-DP's stage 1 comes from the six-task benchmark instead
+(docs/results/benchmark_cpu/timeline.txt): its contextualizer attempts that trained from step 0
+to the end with no earlier attempt, seconds over steps x waves of agents (validation every 250):
 
-    CLS-DP    1133 s  stage 1, 2000 steps (validation every 250), both agents side by side
+    LiftBarrier         683.6 s  2000 steps, 1 wave   0.342 s a step
+    TwoRobotsStackCube  827.6 s  3000 steps, 1 wave   0.276 s
+    CameraAlignment    1288.6 s  2000 steps, 2 waves  0.322 s   (median 0.322)
 
-giving the per-unit costs below. A step's estimate multiplies them by its size: demos, their
+(the LiftBarrier timeline's second run, 1133 s for 2000 steps on 2026-12-15, overstated the
+benchmark's stage 1 by 1.8x). A step's estimate multiplies them by its size: demos, their
 depth re-render and the dataset by demos x expert steps x agents (the expert's mean length from
 the task's demo manifest once recorded, else docs/expert_report.json, else a quarter of the
 horizon); a decentralized stage by its steps x the waves of agents (ceil(agents / workers), one
@@ -115,8 +119,9 @@ class CostModel:
     """A demo step's depth re-render per agent (2 workers): `demo_agent_step` x `DEPTH_VS_DEMOS`."""
     depth_start: float = 26.0
     """Seconds for `clsdp demos depth` to start its envs (the workers start side by side)."""
-    stage1_step: float = 0.5665
-    """One agent's stage-1 step on one core, validation included: 1133 / 2000 (the joint-attention prior)."""
+    stage1_step: float = 0.322
+    """One agent's stage-1 step on one core, validation included: the median of the benchmark's
+    uninterrupted contextualizer attempts (1288.6 / 2000 / 2 waves, CameraAlignment)."""
     stage2_step: float = 0.147
     """One agent's stage-2 step on one core: (1269 + 1082) / 2 / 8000."""
     joint_step_agent: float = 0.0719
