@@ -5,10 +5,11 @@ Episodes depend only on their seeds (`clsdp.evaluation.rollout`), so an evaluati
 across runs: each finished episode is appended, as one JSON line, to `<out>.partial.jsonl` beside
 the results file, after a first line naming the evaluation (its arguments but the worker count,
 the package's code version, `provenance.package_tree`, so that a commit of docs or results
-leaves it, and each deployed checkpoint's weights file with its size and modification time). A later run of the same evaluation reads the episodes back and rolls out only the other
-seeds; a journal of another evaluation (other arguments, code or weights) is set aside and the
-evaluation starts over, saying which entry differs. The journal is removed once the results file
-is written. A line cut short by a kill is ignored.
+leaves it, and each deployed checkpoint's weights file with its size and modification time). A
+later run of the same evaluation reads the episodes back and rolls out only the other seeds; a
+journal of another evaluation (other arguments, code or weights) is set aside and the evaluation
+starts over, saying which entry differs. The journal is removed once the results file is written.
+A line cut short by a kill is ignored.
 """
 
 from __future__ import annotations
