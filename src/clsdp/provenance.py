@@ -15,18 +15,19 @@ PROGRAM = "clsdp"
 
 def git_commit() -> str:
     """The checkout's HEAD sha, or "unknown" outside a git checkout."""
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).parent).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+    return _rev_parse("HEAD")
 
 
 def package_tree() -> str:
     """The git tree hash of the clsdp package at HEAD, or "unknown" outside a git checkout: it changes
     with the package's code only, not with commits of docs, results or tests."""
+    return _rev_parse("HEAD:./")
+
+
+def _rev_parse(revision: str) -> str:
+    """`git rev-parse revision` run in the package's folder, or "unknown" outside a git checkout."""
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD:./"], capture_output=True, text=True, check=True,
+        return subprocess.run(["git", "rev-parse", revision], capture_output=True, text=True, check=True,
                               cwd=Path(__file__).parent).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import Literal
 
 from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe, load_config
-from clsdp.config import CADENCE_FIELDS, ExperimentConfig, config_differences, from_dict
+from clsdp.config import CADENCE_FIELDS, ExperimentConfig, describe_differences, from_dict
 from clsdp.constants import GEOMETRY_OBS_KEYS
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import task_spec
@@ -404,14 +404,10 @@ def _other_recipe(what: str, trained: ExperimentConfig | None, recipe: TaskRecip
         return ""
     dims = {k: v for k, v in dataclasses.asdict(trained.dims).items() if k != "image_size"}
     wanted = recipe.method_config(preset, spec.name, **dims)
-    field = spec.train_field(stage)
-    differences = config_differences(trained, wanted, spec.config_sections(stage),
-                                     ignore=[f"{field}.{name}" for name in TRAINING_CADENCE])
+    differences = spec.stage_config_differences(stage, trained, wanted, TRAINING_CADENCE)
     if not differences:
         return ""
-    shown = ", ".join(f"{path} = {old!r} (the recipe: {new!r})" for path, old, new in differences[:3])
-    more = f" and {len(differences) - 3} more" if len(differences) > 3 else ""
-    return f"{what} was trained with {shown}{more}: {remedy}"
+    return f"{what} was trained with {describe_differences(differences, '{path} = {old!r} (the recipe: {new!r})')}: {remedy}"
 
 
 def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset: str,

@@ -10,6 +10,7 @@ from clsdp.config.experiment import (
     ExperimentConfig,
     apply_overrides,
     config_differences,
+    describe_differences,
     dict_differences,
     from_dict,
     save_config,
@@ -30,5 +31,5 @@ from clsdp.config.training import CADENCE_FIELDS, EMAConfig, TrainConfig
 __all__ = [
     "CADENCE_FIELDS", "PRESETS", "ActionExpertConfig", "PresetName", "ContextualizerConfig", "DiffusionConfig", "EMAConfig", "ExperimentConfig",
     "ImageHeadConfig", "PriorEncoderConfig", "ResNetConfig", "TaskDims", "TrainConfig", "UNetConfig",
-    "apply_overrides", "config_differences", "dict_differences", "cpu_preset", "from_dict", "paper_preset", "save_config", "to_dict",
+    "apply_overrides", "config_differences", "describe_differences", "dict_differences", "cpu_preset", "from_dict", "paper_preset", "save_config", "to_dict",
 ]

@@ -107,6 +107,13 @@ def config_differences(trained: ExperimentConfig, wanted: ExperimentConfig, sect
             if d[0].split(".")[0] in wanted_sections and d[0] not in skipped]
 
 
+def describe_differences(differences: list[tuple[str, Any, Any]], entry: str, shown: int = 3) -> str:
+    """The first `shown` differences, each as `entry.format(path=, old=, new=)`, then "and k more"."""
+    listed = [entry.format(path=path, old=old, new=new) for path, old, new in differences[:shown]]
+    more = f" and {len(differences) - shown} more" if len(differences) > shown else ""
+    return ", ".join(listed) + more
+
+
 def dict_differences(a: dict[str, Any], b: dict[str, Any]) -> list[tuple[str, Any, Any]]:
     """(dotted path, a's value, b's value) of every leaf where two nested dicts differ, in path order
     (a leaf only one has reads None in the other)."""

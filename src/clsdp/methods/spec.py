@@ -34,7 +34,7 @@ from typing import Any, ClassVar
 from torch import nn
 from torch.utils.data import Dataset
 
-from clsdp.config import ExperimentConfig, TrainConfig
+from clsdp.config import CADENCE_FIELDS, ExperimentConfig, TrainConfig, config_differences
 from clsdp.constants import LOCAL_OBS_KEYS
 from clsdp.data.dataset import Split
 from clsdp.data.windows import WindowSource
@@ -199,6 +199,14 @@ class MethodSpec(ABC):
         """The `ExperimentConfig` fields that shape `stage`'s training: its optimizer settings and the
         models it builds (a run trained with other values of them is not today's recipe)."""
         return (self.train_field(stage), *self.model_sections)
+
+    def stage_config_differences(self, stage: str, trained: ExperimentConfig, wanted: ExperimentConfig,
+                                 cadence: tuple[str, ...] = CADENCE_FIELDS) -> list[tuple[str, Any, Any]]:
+        """(dotted path, trained value, wanted value) where the two configs differ in a field `stage`'s
+        training reads (`config_sections`), its optimizer's `cadence` fields aside."""
+        field_name = self.train_field(stage)
+        return config_differences(trained, wanted, self.config_sections(stage),
+                                  ignore=[f"{field_name}.{name}" for name in cadence])
 
     def train_config(self, cfg: ExperimentConfig, stage: str) -> TrainConfig:
         """The optimizer settings of `stage` (see `train_field`)."""

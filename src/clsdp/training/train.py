@@ -30,7 +30,7 @@ import tyro
 from accelerate import Accelerator
 
 from clsdp.atomic import atomic_write
-from clsdp.config import CADENCE_FIELDS, PRESETS, ExperimentConfig, PresetName, apply_overrides, config_differences
+from clsdp.config import PRESETS, ExperimentConfig, PresetName, apply_overrides, describe_differences
 from clsdp.methods import DEFAULT_METHOD, MethodName, MethodSpec, StageName, configure, get_method
 from clsdp.methods.spec import DataView
 from clsdp.runs.checkpoints import check_compatible, checkpoint_entry, read_checkpoint_config
@@ -118,7 +118,7 @@ def _agents(job: TrainJob, spec: MethodSpec, num_agents: int) -> list[int | None
 
 def _check_resume(job: TrainJob, spec: MethodSpec, run_dir: Path, cfg: ExperimentConfig, data: TrainingData) -> None:
     """Refuse to resume a checkpoint of another method, task size, dataset or stage config (its
-    optimizer settings and models; the cadence fields `CADENCE_FIELDS` may change)."""
+    optimizer settings and models; the cadence fields `config.CADENCE_FIELDS` may change)."""
     last = latest_checkpoint(run_dir)
     if job.resume and last is not None:
         found = read_checkpoint_config(last)[0]
@@ -126,13 +126,10 @@ def _check_resume(job: TrainJob, spec: MethodSpec, run_dir: Path, cfg: Experimen
         if found.method != cfg.method:
             raise TrainError(f"--resume: {last} is a {found.method!r} run, not {cfg.method!r}")
         _check_same_data(last, data, job.dataset, f"delete {run_dir} to train it again (--resume)")
-        field = spec.train_field(job.stage)
-        differences = config_differences(found, cfg, spec.config_sections(job.stage),
-                                         ignore=[f"{field}.{name}" for name in CADENCE_FIELDS])
+        differences = spec.stage_config_differences(job.stage, found, cfg)
         if differences:
-            shown = "; ".join(f"{path} = {old!r} there, {new!r} now" for path, old, new in differences[:3])
-            more = f" and {len(differences) - 3} more" if len(differences) > 3 else ""
-            raise TrainError(f"--resume: {last} was trained with other settings ({shown}{more}): resume with "
+            shown = describe_differences(differences, "{path} = {old!r} there, {new!r} now")
+            raise TrainError(f"--resume: {last} was trained with other settings ({shown}): resume with "
                              f"its settings, or delete {run_dir} to train it again")
 
 
