@@ -52,7 +52,7 @@ from clsdp.evaluation.results import ResultsFileError, load_results, load_result
 from clsdp.experts.demos import demo_path
 from clsdp.methods import MethodSpec, get_method
 from clsdp.provenance import PROGRAM, package_tree
-from clsdp.runs.checkpoints import CheckpointError, checkpoint_json, read_checkpoint_config
+from clsdp.runs.checkpoints import CheckpointError, checkpoint_config, checkpoint_json
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
 
 Kind = Literal["demos", "depth", "dataset", "train", "eval", "report"]
@@ -376,7 +376,7 @@ def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: Ben
         try:
             raw = checkpoint_json(latest)
             trained_on = raw.get(DATASET_FINGERPRINT) if isinstance(raw, dict) else None
-            trained = read_checkpoint_config(latest)[0] if _records_sections(raw, spec, step.stage) else None
+            trained = checkpoint_config(latest, raw) if _records_sections(raw, spec, step.stage) else None
         except CheckpointError as error:
             return Check(False, conflict=f"{error}: delete the run to train it again")
         stale = _other_demos(str(run_dir), trained_on, fingerprint, paths, step.task) or \

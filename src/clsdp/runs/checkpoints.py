@@ -28,13 +28,8 @@ class CheckpointError(ValueError):
 
 def read_checkpoint_config(ckpt: Path) -> tuple[ExperimentConfig, dict[str, Any]]:
     """(ExperimentConfig, the raw JSON with stage, step, normalizer dims ...)."""
-    path = Path(ckpt) / CONFIG_FILE
-    try:
-        raw = json.loads(path.read_text())
-        raw.setdefault("method", DEFAULT_METHOD)  # written before configs recorded their method: CLS-DP's
-        return from_dict(raw), raw
-    except (OSError, json.JSONDecodeError, TypeError, ValueError) as error:
-        raise CheckpointError(f"{path}: unreadable checkpoint config ({error})") from None
+    raw = checkpoint_json(ckpt)
+    return checkpoint_config(ckpt, raw), raw
 
 
 def checkpoint_json(ckpt: Path) -> Any:
@@ -44,6 +39,16 @@ def checkpoint_json(ckpt: Path) -> Any:
         return json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as error:
         raise CheckpointError(f"{path}: unreadable checkpoint config ({error})") from None
+
+
+def checkpoint_config(ckpt: Path, raw: Any) -> ExperimentConfig:
+    """The ExperimentConfig of `raw`, the config JSON `checkpoint_json(ckpt)` read (a config written
+    before configs recorded their method gets CLS-DP's, in `raw` too)."""
+    try:
+        raw.setdefault("method", DEFAULT_METHOD)
+        return from_dict(raw)
+    except (AttributeError, TypeError, ValueError) as error:
+        raise CheckpointError(f"{Path(ckpt) / CONFIG_FILE}: unreadable checkpoint config ({error})") from None
 
 
 def checkpoint_entry(ckpt: Path, key: str) -> Any:
