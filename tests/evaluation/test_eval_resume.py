@@ -4,13 +4,14 @@ equal an uninterrupted run's, and a journal of another evaluation is set aside."
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
 
 import clsdp.evaluation.evaluate as evaluate_module
 from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
-from clsdp.evaluation.journal import EvalJournal, journal_path, resumable_episodes
+from clsdp.evaluation.journal import EvalJournal, journal_path, resumable_episodes, weights_identity
 from clsdp.evaluation.results import Episode, load_results
 from clsdp.provenance import package_tree
 from clsdp.seeds import eval_seeds
@@ -90,16 +91,19 @@ def test_a_journal_of_another_evaluation_is_set_aside_naming_what_differs(tmp_pa
 
 
 def test_the_plan_counts_a_journals_episodes_only_while_its_code_and_weights_stand(tmp_path: Path) -> None:
-    path, weights = tmp_path / "r.json.partial.jsonl", tmp_path / "ema.safetensors"
+    path, checkpoint = tmp_path / "r.json.partial.jsonl", tmp_path / "step_00000010"
+    checkpoint.mkdir()
+    weights = checkpoint / "ema.safetensors"
     weights.write_bytes(b"12345")
-    identity = {"code": "a" * 40, "weights": {str(weights): {"bytes": 5, "mtime_ns": weights.stat().st_mtime_ns}}}
-    journal = EvalJournal(path, identity)
+    journal = EvalJournal(path, {"code": "a" * 40, "weights": weights_identity([checkpoint])})
     journal.start(keep=True)
     journal.append(_episode(1))
     journal.append(_episode(2))
     assert resumable_episodes(path, "a" * 40) == (2, "")
     assert resumable_episodes(path, "b" * 40) == (0, "written by other code (package tree aaaaaaaaaaaa)")
-    weights.write_bytes(b"123456")  # retrained
+    os.utime(weights, ns=(1, 1))  # copied to another machine: same content, other time
+    assert resumable_episodes(path, "a" * 40) == (2, "")
+    weights.write_bytes(b"12346")  # retrained: same size, other content
     assert resumable_episodes(path, "a" * 40) == (0, "its checkpoints changed since")
     weights.unlink()
     assert resumable_episodes(path, "a" * 40) == (0, "its checkpoints changed since")

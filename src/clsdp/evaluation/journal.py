@@ -5,7 +5,8 @@ Episodes depend only on their seeds (`clsdp.evaluation.rollout`), so an evaluati
 across runs: each finished episode is appended, as one JSON line, to `<out>.partial.jsonl` beside
 the results file, after a first line naming the evaluation (its arguments but the worker count,
 the package's code version, `provenance.package_tree`, so that a commit of docs or results
-leaves it, and each deployed checkpoint's weights file with its size and modification time). A
+leaves it, and each deployed checkpoint's files with their size and SHA-256, so that checkpoints
+copied to another machine keep it and retrained ones do not). A
 later run of the same evaluation reads the episodes back and rolls out only the other seeds; a
 journal of another evaluation (other arguments, code or weights) is set aside and the evaluation
 starts over, saying which entry differs. The journal is removed once the results file is written.
@@ -15,6 +16,7 @@ A line cut short by a kill is ignored.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -23,7 +25,8 @@ from typing import Any
 from clsdp.config import dict_differences
 from clsdp.evaluation.results import Episode
 
-SCHEMA = "clsdp.eval_journal/1"
+SCHEMA = "clsdp.eval_journal/2"
+"""/1 named weights files by modification time: such a journal is set aside."""
 
 
 def journal_path(results_file: Path) -> Path:
@@ -31,15 +34,21 @@ def journal_path(results_file: Path) -> Path:
     return results_file.with_name(results_file.name + ".partial.jsonl")
 
 
-def weights_identity(checkpoints: list[Path]) -> dict[str, dict[str, int]]:
-    """Each checkpoint folder's files -> their size and modification time (a retrained or replaced
-    checkpoint differs)."""
-    return _file_stats([f for checkpoint in checkpoints for f in sorted(checkpoint.iterdir()) if f.is_file()])
+def weights_identity(checkpoints: list[Path]) -> dict[str, dict[str, int | str]]:
+    """Each checkpoint folder's files -> their size and content digest (a retrained or replaced
+    checkpoint differs; a copy does not)."""
+    return _file_digests([f for checkpoint in checkpoints for f in sorted(checkpoint.iterdir()) if f.is_file()])
 
 
-def _file_stats(files: list[Path]) -> dict[str, dict[str, int]]:
-    stats = {f: f.stat() for f in files}
-    return {str(f): {"bytes": stat.st_size, "mtime_ns": stat.st_mtime_ns} for f, stat in stats.items()}
+def _file_digests(files: list[Path]) -> dict[str, dict[str, int | str]]:
+    digests = {}
+    for f in files:
+        digest = hashlib.sha256()
+        with f.open("rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+        digests[str(f)] = {"bytes": f.stat().st_size, "sha256": digest.hexdigest()}
+    return digests
 
 
 class EvalJournal:
@@ -111,7 +120,7 @@ def resumable_episodes(path: Path, code: str) -> tuple[int, str]:
     if identity.get("code") != code:
         return 0, f"written by other code (package tree {str(identity.get('code'))[:12]})"
     try:
-        current_weights = _file_stats([Path(f) for f in recorded_weights])
+        current_weights = _file_digests([Path(f) for f in recorded_weights])
     except OSError:
         current_weights = {}
     if current_weights != recorded_weights:
