@@ -4,7 +4,7 @@
 # (pretrained/LiftBarrier_clsdp, the comparison's CLS-DP run: 96 % before the fix, in
 # docs/results/liftbarrier_cpu/LiftBarrier_clsdp.json) evaluated again on the same 100 held-out seeds
 # with today's rollout; compare with the benchmark's retraining of the same recipe
-# (docs/results/benchmark_cpu/LiftBarrier_clsdp.json, evaluated after the fix).
+# (docs/results/benchmark_cpu_unshifted_z/LiftBarrier_clsdp.json, evaluated after the fix).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 CLSDP=${CLSDP:-.venv/bin/clsdp}
