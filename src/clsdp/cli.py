@@ -65,6 +65,8 @@ COMMANDS: dict[str, Command] = {
                            "Expert demos per minute (rendered and recorded) with 1 and 2 workers."),
     "bench step-costs": Command("clsdp.bench.commands:step_costs_command",
                                 "Each method's training step over its baseline's, side by side (benchmarks/step_costs.json)."),
+    "bench data": Command("clsdp.bench.commands:data_command",
+                          "Training batches from a real store, images lazy vs in RAM, side by side."),
     "benchmark": Command("clsdp.benchmark.commands:benchmark_command",
                          "The resumable six-task benchmark (demos, data, training, evaluation, report); --plan shows it."),
     "info": Command("clsdp.commands:info_command", "Parameter counts per module of every method for each preset."),

@@ -1,15 +1,17 @@
-"""`clsdp bench env | train | latency | demos | step-costs`: thin tyro layers over the benchmark functions."""
+"""`clsdp bench env | train | latency | demos | step-costs | data`: thin tyro layers over the benchmark functions."""
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import tyro
 from rich.console import Console
 from rich.table import Table
 
+from clsdp.atomic import atomic_write
 from clsdp.config import PresetName
 from clsdp.methods import STEP_COST_BASELINES
 
@@ -149,3 +151,50 @@ def step_costs_command(argv: list[str]) -> None:
     if args.out is not None:
         write_step_costs(result, args.out)
         print(f"wrote {args.out}")
+
+
+@dataclass
+class DataBenchArgs:
+    """Training batches read from a real store, images lazy vs in RAM, side by side."""
+
+    store: Path
+    """A `clsdp data build` folder, e.g. outputs/benchmark_cpu/data/TwoRobotsStackCube.zarr."""
+    view: Literal["joint", "own"] = "joint"
+    """joint: every agent's images (DP, LargeDP); own: agent 0's (CLS-DP, w/o CLS)."""
+    preset: PresetName = "cpu"
+    batch_size: int | None = None
+    """Default: the preset's stage-2 batch size."""
+    batches: int = 20
+    rounds: int = 3
+    num_threads: int = 1
+    out: Path | None = None
+    """Also write the JSON here (atomically)."""
+    json: bool = False
+    """Print only the JSON."""
+
+
+def data_command(argv: list[str]) -> None:
+    """Median ms per training batch with images read lazily and from RAM, and the RAM copy's cost."""
+    from clsdp.bench.data_loading import bench_data_loading
+    from clsdp.methods.spec import DataView
+
+    args = tyro.cli(DataBenchArgs, args=argv, prog="clsdp bench data")
+    view = DataView.JOINT if args.view == "joint" else DataView.OWN
+    try:
+        result = bench_data_loading(args.store, view, args.preset, args.batch_size, args.batches, args.rounds,
+                                    args.num_threads)
+    except FileNotFoundError as e:
+        raise SystemExit(f"clsdp bench data: {e}") from None
+    if not args.json:
+        table = Table(title=f"{args.store}: {view.value}, batches of {result['batch_size']} (medians)")
+        table.add_column("images")
+        table.add_column("ms / batch", justify="right")
+        table.add_row("lazy (zarr)", f"{result['lazy_ms_per_batch']:.1f}")
+        table.add_row("in RAM", f"{result['cached_ms_per_batch']:.1f}")
+        table.add_row("lazy / in RAM", f"{result['lazy_over_cached']:.2f}x")
+        table.add_row("RAM copy", f"{result['cache_mib']:.0f} MiB in {result['cache_seconds']:.1f} s")
+        Console().print(table)
+    text = json.dumps(result, indent=2)
+    if args.out is not None:
+        atomic_write(args.out, text + "\n")
+    print(text)

@@ -64,9 +64,9 @@ def cpu_preset() -> ExperimentConfig:
         dense_policy=DensePolicyConfig(d_model=64, n_heads=4, num_layers=2, ffn_dim=256, point_feature_dim=64),
         dp3=DP3Config(unet=UNetConfig(down_dims=(64, 128), kernel_size=5, n_groups=8, step_embed_dim=32, attn_heads=4)),
         gaudp_lite=GauDPLiteConfig(gaussian_feature_dim=16, fused_channels=32),
-        stage1=TrainConfig(steps=2000, batch_size=64, warmup_steps=100, checkpoint_every=250),
+        stage1=TrainConfig(steps=2000, batch_size=64, warmup_steps=100, checkpoint_every=250, cache_images=True),
         stage2=TrainConfig(steps=8000, batch_size=32, lr=3e-4, warmup_steps=100, checkpoint_every=1000,
-                           eval_every=1000),
+                           eval_every=1000, cache_images=True),
     )
 
 

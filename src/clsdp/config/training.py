@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-CADENCE_FIELDS = ("steps", "epochs", "eval_every", "checkpoint_every", "log_every", "num_workers")
-"""`TrainConfig` fields that set how long a run trains and how often it logs, validates and
-checkpoints, not what a step does: a resumed run may change them (a longer `steps` stretches the
-cosine decay from the resume point on)."""
+CADENCE_FIELDS = ("steps", "epochs", "eval_every", "checkpoint_every", "log_every", "num_workers", "cache_images")
+"""`TrainConfig` fields that set how long a run trains, how often it logs, validates and
+checkpoints and how it reads its data, not what a step does: a resumed run may change them (a
+longer `steps` stretches the cosine decay from the resume point on)."""
 
 
 @dataclass
@@ -45,6 +45,11 @@ class TrainConfig:
     """Validation loss and open-loop error every this many steps (0 = never); see `validation.py`."""
     seed: int = 0
     num_workers: int = 0
+    cache_images: bool = False
+    """Copy the dataset's images into RAM when training starts instead of decompressing a zarr chunk
+    per sample (the same batches; `clsdp bench data` times both and reports the copy's size). Costs the
+    store's frames x agents read x 3 x h x w bytes in each training process, so the paper preset's
+    224 px images keep it off."""
     ema: EMAConfig = field(default_factory=EMAConfig)
 
     def __post_init__(self) -> None:

@@ -101,6 +101,11 @@ class _WindowedStoreDataset(Dataset):
         self._intrinsic = None if intrinsic is None else scale_intrinsic(intrinsic, (stored, stored), self.image_size)
         self._pose = self.store.camera_pose()[:] if OBS_CAMERA_POSE in keys else None  # (ΣT, N, 4, 4) float32
 
+    @property
+    def cached_image_bytes(self) -> int:
+        """Bytes of the images held in RAM (`cache_images`); 0 when they are read from the store."""
+        return sum(int(arr.nbytes) for arr in self._rgb.values() if isinstance(arr, np.ndarray))
+
     def __len__(self) -> int:
         return len(self.steps)
 

@@ -30,6 +30,9 @@ class WindowSource(Protocol):
         """The splits it has windows of ("train", and "val" when it holds validation episodes)."""
         ...
 
+    def _cache(self, split: Split) -> bool:
+        return self.cache_train_images and split == "train"
+
     def own(self, agent: int, split: Split) -> tuple[Dataset, Normalizer]:
         """Agent `agent`'s own camera, joints and action chunk (`WindowedAgentDataset`'s layout)."""
         ...
@@ -67,16 +70,22 @@ class RecordedWindows:
     path: Path
     dims: TaskDims
     observation_keys: Collection[str] | None = None
+    cache_train_images: bool = False
+    """Copy the store's images into RAM for the training split's windows (`TrainConfig.cache_images`);
+    the validation split, read only at validation, stays lazy."""
 
     def splits(self) -> tuple[Split, ...]:
         is_val = DatasetStore.open(self.path).is_val  # (E,) bool
         return tuple(split for split, held in (("train", ~is_val), ("val", is_val)) if held.any())
 
+    def _cache(self, split: Split) -> bool:
+        return self.cache_train_images and split == "train"
+
     def own(self, agent: int, split: Split) -> tuple[Dataset, Normalizer]:
         """Agent `agent`'s windows and `normalizer/panda-<agent>`."""
         d = self.dims
         ds = WindowedAgentDataset(self.path, agent, d.history, d.horizon, d.image_size, split=split,
-                                  observation_keys=self.observation_keys)
+                                  cache_images=self._cache(split), observation_keys=self.observation_keys)
         return ds, _load_normalizer(normalizer_path(Path(self.path), agent_uid(agent)))
 
     def joint(self, agent: int | None, split: Split) -> tuple[Dataset, Normalizer]:
@@ -84,7 +93,8 @@ class RecordedWindows:
         of its actions' statistics (`normalizer/panda-<i>`) with every agent's pooled qpos."""
         d = self.dims
         ds = JointWindowedDataset(self.path, d.history, d.horizon, d.image_size, split=split,
-                                  observation_keys=self.observation_keys, agent_index=agent)
+                                  cache_images=self._cache(split), observation_keys=self.observation_keys,
+                                  agent_index=agent)
         joint = _load_normalizer(normalizer_path(Path(self.path), JOINT_NORMALIZER))
         if agent is None:
             return ds, joint

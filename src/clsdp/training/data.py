@@ -30,12 +30,13 @@ from clsdp.training.synthetic import SyntheticWindows
 
 
 def window_source(path: Path | None, dims: TaskDims, synthetic_samples: int = 0,
-                  observation_keys: Collection[str] | None = None) -> WindowSource:
-    """The windows of the store at `path` (`clsdp data build`), or, for `path=None`,
-    `synthetic_samples` synthetic ones; both hold the geometry keys among `observation_keys`."""
+                  observation_keys: Collection[str] | None = None, cache_train_images: bool = False) -> WindowSource:
+    """The windows of the store at `path` (`clsdp data build`; `cache_train_images`: the training
+    split's images in RAM), or, for `path=None`, `synthetic_samples` synthetic ones; both hold the
+    geometry keys among `observation_keys`."""
     if path is None:
         return SyntheticWindows(synthetic_samples, dims, observation_keys)
-    return RecordedWindows(Path(path), dims, observation_keys)
+    return RecordedWindows(Path(path), dims, observation_keys, cache_train_images)
 
 
 def make_dataset(
@@ -74,11 +75,13 @@ class TrainingData:
 
 
 def open_training_data(path: Path | None, view: DataView, agent: int | None, dims: TaskDims,
-                       synthetic_samples: int = 0, observation_keys: Collection[str] | None = None) -> TrainingData:
+                       synthetic_samples: int = 0, observation_keys: Collection[str] | None = None,
+                       cache_train_images: bool = False) -> TrainingData:
     """Both splits of the windows `view` names (agent `agent`'s own, the joint ones, or every agent's
-    view with agent `agent`'s action), holding the geometry keys among `observation_keys`; no
-    val split when the dataset has no validation episodes (`path=None`, synthetic, has none)."""
-    source = window_source(path, dims, synthetic_samples, observation_keys)
+    view with agent `agent`'s action), holding the geometry keys among `observation_keys`, the
+    training split's images in RAM with `cache_train_images`; no val split when the dataset has no
+    validation episodes (`path=None`, synthetic, has none)."""
+    source = window_source(path, dims, synthetic_samples, observation_keys, cache_train_images)
     train, normalizer = view.open(source, agent, "train")
     val = view.open(source, agent, "val")[0] if "val" in source.splits() else None
     store = None if path is None else train.store

@@ -176,7 +176,8 @@ def seed_initialization(seed: int, agent: int | None) -> None:
 
 def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int | None, acc: Accelerator) -> dict:
     """Train `job.stage` of one agent (or the joint policy); returns the run summary (also summary.json)."""
-    data = open_training_data(job.dataset, spec.data_view, agent, cfg.dims, job.synthetic_samples, spec.dataset_keys)
+    data = open_training_data(job.dataset, spec.data_view, agent, cfg.dims, job.synthetic_samples, spec.dataset_keys,
+                              spec.train_config(cfg, job.stage).cache_images)
     run_dir = stage_run_dir(job.out, spec, job.stage, agent)
     _check_resume(job, spec, run_dir, cfg, data)
     previous = _previous_checkpoint(job, spec, agent)

@@ -1,0 +1,55 @@
+"""Training's in-RAM image copy (`TrainConfig.cache_images`): the same samples as lazy reads, only for
+the training split, switched on by the cpu preset, and timed side by side by `clsdp bench data`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import torch
+
+from clsdp.bench.data_loading import bench_data_loading
+from clsdp.config import CADENCE_FIELDS, PRESETS
+from clsdp.config.dims import TaskDims
+from clsdp.constants import OBS_IMAGE
+from clsdp.data.windows import RecordedWindows
+from clsdp.methods.spec import DataView
+
+DIMS = TaskDims(num_agents=2, history=2, horizon=4, n_action_steps=2, image_size=8)
+
+
+@pytest.mark.parametrize("view", [DataView.OWN, DataView.JOINT])
+def test_cached_training_windows_equal_lazy_ones_and_validation_stays_lazy(
+    build: Callable[..., Path], view: DataView
+) -> None:
+    path = build(val_ratio=0.5, split_seed=7)
+    lazy, cached = (RecordedWindows(path, DIMS, cache_train_images=c) for c in (False, True))
+    train_lazy, train_cached = view.open(lazy, 0, "train")[0], view.open(cached, 0, "train")[0]
+    assert train_lazy.cached_image_bytes == 0
+    agents = 1 if view is DataView.OWN else 2
+    frames = len(train_cached.store.qpos)  # every frame of the store, both splits
+    assert train_cached.cached_image_bytes == agents * frames * 3 * 8 * 8
+    for i in range(len(train_lazy)):
+        assert torch.equal(train_lazy[i][OBS_IMAGE], train_cached[i][OBS_IMAGE])
+    assert view.open(cached, 0, "val")[0].cached_image_bytes == 0
+
+
+def test_the_cpu_preset_caches_images_and_a_resumed_run_may_change_that() -> None:
+    assert PRESETS["cpu"]().stage1.cache_images and PRESETS["cpu"]().stage2.cache_images
+    assert not PRESETS["paper"]().stage1.cache_images and not PRESETS["paper"]().stage2.cache_images
+    assert "cache_images" in CADENCE_FIELDS  # how a run reads its data, not what a step does
+
+
+def test_bench_data_times_both_reads_of_one_store(build: Callable[..., Path]) -> None:
+    result = bench_data_loading(build(), DataView.JOINT, batch_size=2, batches=2, rounds=1)
+    assert result["samples"] == 12 and result["batch_size"] == 2
+    assert result["lazy_ms_per_batch"] > 0 and result["cached_ms_per_batch"] > 0
+    assert result["lazy_over_cached"] == pytest.approx(result["lazy_ms_per_batch"] / result["cached_ms_per_batch"])
+    assert result["cache_mib"] * 2**20 == 2 * 12 * 3 * 8 * 8
+    assert [len(v) for v in result["rounds_ms"].values()] == [1, 1]
+
+
+def test_bench_data_names_a_missing_store(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="no_store.zarr: no such folder"):
+        bench_data_loading(tmp_path / "no_store.zarr")
