@@ -19,6 +19,7 @@ from typing import Any
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from clsdp.bench.timing import median_seconds
 from clsdp.config import PRESETS
 from clsdp.config.dims import TaskDims
 from clsdp.data.store import DatasetStore
@@ -38,13 +39,7 @@ def _batch_seconds(dataset: Dataset, batch_size: int, batches: int, seed: int) -
     """Median seconds per batch over `batches` batches of a seeded shuffled order (first one untimed)."""
     loader = iter(DataLoader(dataset, batch_size=batch_size, shuffle=True,
                              generator=torch.Generator().manual_seed(seed)))
-    next(loader)
-    times = []
-    for _ in range(batches):
-        t0 = time.perf_counter()
-        next(loader)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return median_seconds(lambda: next(loader), batches, warmup=1)
 
 
 def bench_data_loading(store: Path, view: DataView = DataView.JOINT, preset: str = "cpu", batch_size: int | None = None,

@@ -22,8 +22,6 @@ import datetime
 import json
 import platform
 import statistics
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,6 +30,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from clsdp.atomic import atomic_write
+from clsdp.bench.timing import median_seconds
 from clsdp.config import PRESETS, ExperimentConfig
 from clsdp.methods import METHODS, configure, get_method
 from clsdp.methods.prior_cache import SHIFTED_VIEWS, prior_statistics
@@ -62,7 +61,7 @@ class Timed:
 
     def seconds_per_step(self, steps: int) -> float:
         """Median wall seconds of `steps` optimizer steps."""
-        return _median_seconds(self.step, steps)
+        return median_seconds(self.step, steps)
 
 
 class SyntheticFrames(Dataset):
@@ -92,17 +91,7 @@ class TimedPriorViews:
 
     def seconds_per_step(self, steps: int) -> float:
         """Median wall seconds per frame and view over `steps` passes."""
-        return _median_seconds(self.step, steps) / (len(self.frames) * SHIFTED_VIEWS)
-
-
-def _median_seconds(step: Callable[[], None], steps: int) -> float:
-    """Median wall seconds of `steps` calls of `step`."""
-    times = []
-    for _ in range(steps):
-        start = time.perf_counter()
-        step()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        return median_seconds(self.step, steps) / (len(self.frames) * SHIFTED_VIEWS)
 
 
 def prepare_prior_views(cfg: ExperimentConfig, frames: int) -> TimedPriorViews:

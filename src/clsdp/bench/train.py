@@ -9,30 +9,16 @@ single agent (prior sample + reverse diffusion) with DDPM over all K steps and w
 from __future__ import annotations
 
 import platform
-import statistics
-import time
-from collections.abc import Callable
 from functools import partial
 from typing import Any
 
 import torch
 from torch.utils.data import DataLoader
 
+from clsdp.bench.timing import median_seconds
 from clsdp.config import PRESETS
 from clsdp.methods import DEFAULT_METHOD, configure, get_method
 from clsdp.training.synthetic import SyntheticAgentDataset
-
-
-def _median_seconds(fn: Callable[[], object], repeats: int, warmup: int) -> float:
-    """Median wall time of `fn()` over `repeats` calls after `warmup` untimed ones (robust to a shared CPU)."""
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def _train_step(agent: torch.nn.Module, batch: dict, opt: torch.optim.Optimizer) -> None:
@@ -66,14 +52,14 @@ def run_bench(
     batch = next(iter(DataLoader(ds, batch_size=batch_size)))
     window = {k: v[:1] for k, v in batch.items()}  # one agent, one observation window
     opt = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad], lr=1e-4)
-    step_s = _median_seconds(lambda: _train_step(agent.train(), batch, opt), train_steps, warmup_steps)
+    step_s = median_seconds(lambda: _train_step(agent.train(), batch, opt), train_steps, warmup_steps)
     agent.eval()
     k = cfg.action_expert.diffusion.num_train_timesteps
 
     def chunk_ms(sampler: str, steps: int) -> float:
         run = partial(agent.generate_actions, window, sampler=sampler, num_inference_steps=steps)
         with torch.no_grad():
-            return 1000.0 * _median_seconds(run, repeats, 1)
+            return 1000.0 * median_seconds(run, repeats, 1)
 
     return {
         "preset": preset,

@@ -30,9 +30,6 @@ class WindowSource(Protocol):
         """The splits it has windows of ("train", and "val" when it holds validation episodes)."""
         ...
 
-    def _cache(self, split: Split) -> bool:
-        return self.cache_train_images and split == "train"
-
     def own(self, agent: int, split: Split) -> tuple[Dataset, Normalizer]:
         """Agent `agent`'s own camera, joints and action chunk (`WindowedAgentDataset`'s layout)."""
         ...
