@@ -1,8 +1,9 @@
 """`clsdp.workers.run_in_workers`: results as a serial map, setup once per worker, a failing setup
-raises `WorkerStartError` instead of hanging."""
+raises `WorkerStartError` and a dying worker `BrokenProcessPool` instead of hanging."""
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import subprocess
 import sys
@@ -34,6 +35,7 @@ def test_closing_early_stops_the_workers() -> None:
     with closing(run_in_workers(_setup, (0,), _task, list(range(50)), 2)) as results:
         first = next(results)
     assert first[0] in {i * i for i in range(50)}
+    assert multiprocessing.active_children() == []
 
 
 def test_bad_worker_count_and_no_items() -> None:
@@ -45,16 +47,21 @@ def test_bad_worker_count_and_no_items() -> None:
 FAILING_SETUP = """
 import multiprocessing, operator
 from clsdp.workers import WorkerStartError, run_in_workers
-try:
-    list(run_in_workers(int, ("not a number",), operator.add, [1, 2, 3], 2))
-except WorkerStartError as error:
+errors = set()
+for workers in [1, 2] * 8:  # repeated: stopping while a worker is still sending its error once deadlocked
+    try:
+        list(run_in_workers(int, ("not a number",), operator.add, [1, 2, 3], workers))
+    except WorkerStartError as error:
+        errors.add(str(error))
+for error in errors:
     print("raised:", error)
 print("children left:", len(multiprocessing.active_children()))
 """
 
 
 def test_failing_setup_raises_worker_start_error_instead_of_hanging() -> None:
-    # In a subprocess with a timeout: before the fix, the pool restarted the failing worker forever.
+    # In a subprocess with a timeout: a multiprocessing.Pool restarted the failing worker forever, and
+    # its terminate() could deadlock on a worker killed while sending (CPython issue 96995).
     done = subprocess.run([sys.executable, "-c", FAILING_SETUP], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.splitlines() == [
@@ -65,3 +72,22 @@ def test_failing_setup_raises_worker_start_error_instead_of_hanging() -> None:
 
 def test_worker_start_error_is_a_runtime_error() -> None:
     assert issubclass(WorkerStartError, RuntimeError)  # commands that catch RuntimeError report it in one line
+
+
+DYING_WORKER = """
+import multiprocessing, os, signal
+from concurrent.futures.process import BrokenProcessPool
+from clsdp.workers import run_in_workers
+try:  # each worker's state is its pid; the third item makes its worker kill itself
+    list(run_in_workers(os.getpid, (), os.kill, [0, 0, signal.SIGKILL, 0, 0], 2))
+except BrokenProcessPool:
+    print("raised: BrokenProcessPool")
+print("children left:", len(multiprocessing.active_children()))
+"""
+
+
+def test_a_worker_that_dies_raises_broken_process_pool_instead_of_hanging() -> None:
+    # A segfault or a kill inside a task: multiprocessing.Pool would wait for the lost item forever.
+    done = subprocess.run([sys.executable, "-c", DYING_WORKER], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.splitlines() == ["raised: BrokenProcessPool", "children left: 0"]

@@ -1,21 +1,24 @@
 """Run a task over many items in spawned worker processes, each with state it builds once.
 
-`run_in_workers(setup, setup_args, task, items, workers)` starts `workers` spawned processes;
-each calls ``setup(*setup_args)`` once (to build its env, team, ...) and then
-``task(state, item)`` for every item it is handed. Results come back as they finish (unordered).
+`run_in_workers(setup, setup_args, task, items, workers)` starts `workers` spawned processes
+(a `concurrent.futures.ProcessPoolExecutor`); each calls ``setup(*setup_args)`` once (to build
+its env, team, ...) and then ``task(state, item)`` for every item it is handed. Results come back
+as they finish (unordered).
 
-A failing setup does not hang the pool: multiprocessing would restart a worker whose
-initializer raises, forever, and never return a result. Here the worker keeps the error and
-raises it as `WorkerStartError` from its first task, which reaches the parent; the pool is then
-terminated and the error propagates to the caller. `setup`, `task`, the arguments and the
-results must be picklable (module-level functions and plain data).
+A failing setup does not hang the run: the worker keeps the error and raises it as
+`WorkerStartError` from each of its tasks, which reaches the parent. A worker that dies (a
+segfault, a kill) raises `BrokenProcessPool` instead of losing its item. Stopping early (an
+error, or closing the iterator) cancels the items not started and kills the workers, running
+ones too. The executor's parent side takes no lock a worker holds, so a kill cannot deadlock it
+the way `multiprocessing.Pool.terminate` can (CPython issue 96995). `setup`, `task`, the
+arguments and the results must be picklable (module-level functions and plain data).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 from collections.abc import Callable, Iterator, Sequence
-from functools import partial
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
 from tqdm import tqdm
@@ -54,7 +57,7 @@ def run_in_workers(setup: Callable[..., State], setup_args: tuple, task: Callabl
 
     Each process runs ``setup(*setup_args)`` once for its `state`; a setup that raises makes the
     iterator raise `WorkerStartError`. `desc` labels a progress bar over the items (None: no bar).
-    Closing the iterator early (``break`` inside `contextlib.closing`) terminates the workers.
+    Closing the iterator early (``break`` inside `contextlib.closing`) kills the workers.
     Even one worker is a separate process, so results do not depend on the number of workers.
     """
     if workers < 1:
@@ -66,6 +69,21 @@ def _results(setup: Callable[..., State], setup_args: tuple, task: Callable[[Sta
              items: Sequence[Item], processes: int, desc: str | None) -> Iterator[Result]:
     if not items:
         return
-    with mp.get_context("spawn").Pool(processes, initializer=_start, initargs=(setup, setup_args)) as pool:
-        results = pool.imap_unordered(partial(_run, task), items)
-        yield from tqdm(results, total=len(items), desc=desc, disable=desc is None)
+    executor = ProcessPoolExecutor(processes, mp_context=mp.get_context("spawn"), initializer=_start,
+                                   initargs=(setup, setup_args))
+    try:
+        futures = [executor.submit(_run, task, item) for item in items]
+        for future in tqdm(as_completed(futures), total=len(futures), desc=desc, disable=desc is None):
+            yield future.result()
+    except BaseException:  # an error, or GeneratorExit from closing the iterator early
+        _kill_workers(executor)
+        raise
+    finally:
+        executor.shutdown(wait=True, cancel_futures=True)
+
+
+def _kill_workers(executor: ProcessPoolExecutor) -> None:
+    """Kill the executor's processes, busy ones too; the executor then fails what was left
+    (`ProcessPoolExecutor.kill_workers` from Python 3.14 does this)."""
+    for process in list((executor._processes or {}).values()):
+        process.kill()

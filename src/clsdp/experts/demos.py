@@ -139,8 +139,8 @@ def generate_demos(config: DemoConfig) -> dict:
                 bar.n = min(config.num, _successes_in_order(outcomes, seeds))
                 bar.refresh()
                 if _successes_in_order(outcomes, seeds) >= config.num:
-                    break  # closing() terminates the workers still running
-    for partial in config.task_dir.glob(".*.partial.*"):  # episodes cut short by terminate()
+                    break  # closing() kills the workers still running
+    for partial in config.task_dir.glob(".*.partial.*"):  # episodes cut short by the kill
         partial.unlink()
     return _write_manifest(config, outcomes, seeds, time.perf_counter() - start)
 
