@@ -318,16 +318,16 @@ def test_bad_input_gives_one_error_line(tmp_path: Path) -> None:
 
 
 def test_the_cost_model_is_the_liftbarrier_timelines() -> None:
-    """The constants but stage 1's are docs/results/liftbarrier_cpu/timeline.txt's first run, divided
-    as cost.py says."""
+    """The constants but stage 1's and the joint step's are docs/results/liftbarrier_cpu/timeline.txt's
+    first run, divided as cost.py says."""
     lines = (REPO / "docs" / "results" / "liftbarrier_cpu" / "timeline.txt").read_text().splitlines()
     stamps = [datetime.strptime(line.split()[0], "%Y-%m-%dT%H:%M:%SZ") for line in lines]
     took = [(b - a).total_seconds() for a, b in zip(stamps, stamps[1:], strict=False)]
-    demos, dataset, wo_train, _, _, s2, _, joint, _ = took[:9]
+    demos, dataset, wo_train, _, _, s2 = took[:6]
     frames = 100 * 114.66 * 2
     model = CostModel()
     expected = {"demo_agent_step": demos / frames, "dataset_agent_frame": dataset / frames,
-                "stage2_step": (wo_train + s2) / 2 / 8000, "joint_step_agent": joint / 8000 / 2}
+                "stage2_step": (wo_train + s2) / 2 / 8000}
     for name, value in expected.items():
         assert getattr(model, name) == pytest.approx(value, rel=0.01), name
     expert = json.loads((REPO / "docs" / "expert_report.json").read_text())["tasks"][0]
@@ -352,6 +352,26 @@ def test_the_stage1_cost_is_the_benchmarks_uninterrupted_contextualizer_attempts
             per_step.append(float(rest[0].removesuffix("s")) / (config.recipe(task).stage1.steps * waves))
     assert len(per_step) == 3
     assert CostModel().stage1_step == pytest.approx(statistics.median(per_step), rel=0.01)
+
+
+def test_the_joint_step_is_the_benchmarks_uninterrupted_dp_and_large_dp_attempts() -> None:
+    """cost.py's joint constant: the six-task benchmark's DP and LargeDP trainings up to
+    2026-12-21T00:00:00Z that were their step's only start and ended done, seconds over the recipe's
+    steps x the method's step ratio; their median, whatever the task's agent count."""
+    config, model = load_config("cpu"), CostModel()
+    starts: dict[str, int] = {}
+    per_step = []
+    for line in (REPO / "docs" / "results" / "benchmark_cpu" / "timeline.txt").read_text().splitlines():
+        stamp, event, label, *rest = line.split()
+        task, method, step = (label.split("/") + ["", ""])[:3]
+        if method not in ("dp", "large_dp") or step != "action-expert" or stamp >= "2026-12-21T00:00:00Z":
+            continue
+        starts[label] = starts.get(label, 0) + (event == "start")
+        if event == "done" and starts[label] == 1:
+            steps = config.recipe(task).stage2.steps
+            per_step.append(float(rest[0].removesuffix("s")) / (steps * model.train_step_ratio.get(method, 1.0)))
+    assert len(per_step) == 6
+    assert model.joint_step == pytest.approx(statistics.median(per_step), rel=0.01)
 
 
 def test_the_eval_cost_is_the_benchmark_cells_median_per_executed_agent_step() -> None:

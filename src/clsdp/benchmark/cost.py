@@ -8,22 +8,31 @@ images, the cpu preset, 2 workers; each duration is the gap to the next stamp):
     dataset     17 s  for the same 100 x 114.66 x 2 agent-frames
     w/o CLS   1269 s  stage 2, 8000 steps, both agents side by side (one process and core each)
     CLS-DP    1082 s  stage 2, 8000 steps, both agents side by side
-    DP        1151 s  the joint policy, 8000 steps, one process with two threads
 
-giving the per-unit costs below. CLS-DP's stage 1 comes from the six-task benchmark instead
-(docs/results/benchmark_cpu/timeline.txt): its contextualizer attempts that trained from step 0
-to the end with no earlier attempt, seconds over steps x waves of agents (validation every 250):
+giving the per-unit costs below. CLS-DP's stage 1 and the joint policy's step come from the six-task
+benchmark instead (docs/results/benchmark_cpu/timeline.txt): its contextualizer attempts that trained
+from step 0 to the end with no earlier attempt, seconds over steps x waves of agents (validation every
+250):
 
     LiftBarrier         683.6 s  2000 steps, 1 wave   0.342 s a step
     TwoRobotsStackCube  827.6 s  3000 steps, 1 wave   0.276 s
     CameraAlignment    1288.6 s  2000 steps, 2 waves  0.322 s   (median 0.322)
 
 (the LiftBarrier timeline's second run, 1133 s for 2000 steps on 2026-12-15, overstated the
-benchmark's stage 1 by 1.8x). A step's estimate multiplies them by its size: demos, their
-depth re-render and the dataset by demos x expert steps x agents (the expert's mean length from
-the task's demo manifest once recorded, else docs/expert_report.json, else a quarter of the
-horizon); a decentralized stage by its steps x the waves of agents (ceil(agents / workers), one
-core each); the joint policy by its steps x agents; an evaluation by episodes x horizon x agents,
+benchmark's stage 1 by 1.8x), and likewise its DP and LargeDP attempts, seconds over steps x the
+method's step ratio (below; LargeDP 1.58), one process with two threads:
+
+    LiftBarrier     DP 0.267 s a step   LargeDP 0.161      (2 agents)
+    PlaceFood       DP 0.220            LargeDP 0.294      (2 agents)
+    CameraAlignment DP 0.236            LargeDP 0.142      (3 agents)   (median 0.228)
+
+The third agent's camera does not show in them, so the joint step is costed per step, not per agent
+(the LiftBarrier timeline's first DP run, 1151 s for 8000 steps, was 0.63x that median).
+
+A step's estimate multiplies them by its size: demos, their depth re-render and the dataset by
+demos x expert steps x agents (the expert's mean length from the task's demo manifest once recorded,
+else docs/expert_report.json, else a quarter of the horizon); a decentralized stage by its steps x the waves of agents (ceil(agents / workers), one
+core each); the joint policy by its steps; an evaluation by episodes x horizon x agents,
 an upper bound: a failing episode runs to the horizon, a success ends sooner. A latent policy stage
 whose prior reads shifted frames (`latent_image_shift`) adds, per wave, the prior on SHIFTED_VIEWS - 1
 more views of every frame (`shifted_prior_frame_view`: the stage-2 step scaled by a measured ratio, below).
@@ -44,7 +53,7 @@ ratios of runs made side by side on the same CPU:
     training   benchmarks/step_costs.json, written by `clsdp bench step-costs --out
                benchmarks/step_costs.json` (`clsdp.bench.step_costs`; the file records the date and
                every round's seconds): each method's step over its baseline's, DP for a centralized
-               method (it scales `joint_step_agent`), w/o CLS for a per-agent one (it scales
+               method (it scales `joint_step`), w/o CLS for a per-agent one (it scales
                `stage2_step`); in the same rounds, the frozen prior on one frame and one shifted
                view over w/o CLS's step (it scales `stage2_step` into `shifted_prior_frame_view`)
 
@@ -124,8 +133,9 @@ class CostModel:
     uninterrupted contextualizer attempts (1288.6 / 2000 / 2 waves, CameraAlignment)."""
     stage2_step: float = 0.147
     """One agent's stage-2 step on one core: (1269 + 1082) / 2 / 8000."""
-    joint_step_agent: float = 0.0719
-    """A joint policy's step per agent, all cores: 1151 / 8000 / 2."""
+    joint_step: float = 0.228
+    """A joint policy's step (DP's), all cores, whatever the agent count: the median of the benchmark's
+    uninterrupted DP and LargeDP attempts, each over its step ratio."""
     eval_agent_step: float = 0.0139
     """Per agent and executed step of an evaluation episode (2 workers): the benchmark cells' median."""
     report: float = 10.0
@@ -173,7 +183,7 @@ def estimate_seconds(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths,
     steps = recipe.stage(train_field).steps
     ratio = model.train_step_ratio.get(spec.name, 1.0)
     if spec.centralized:
-        return steps * agents * model.joint_step_agent * ratio
+        return steps * model.joint_step * ratio
     per_step = model.stage2_step if train_field == "stage2" else model.stage1_step
     cache = (SHIFTED_VIEWS - 1) * recipe.demos * expert_steps(step.task, paths) * model.shifted_prior_frame_view \
         if _caches_shifted_views(config, step) else 0.0
