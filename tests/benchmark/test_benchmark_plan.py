@@ -15,7 +15,7 @@ from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import load_config
 from clsdp.benchmark.cost import CostModel, estimate_seconds
 from clsdp.benchmark.plan import CONFLICT, DONE, NOT_NEEDED, TODO, BenchmarkPaths, Step, geometry_methods, make_plan
-from clsdp.benchmark.runner import step_jobs
+from clsdp.benchmark.runner import step_jobs, wave_threads
 from clsdp.benchmark.timeline import Timeline
 from clsdp.config import PRESETS, apply_overrides, to_dict
 from clsdp.data.build import BuildConfig, build_dataset
@@ -75,6 +75,17 @@ def test_liftbarriers_commands_are_the_scripts(tmp_path: Path) -> None:
     assert "--episodes 100 --workers 2 --camera-height 128 --camera-width 128" in evaluation
     assert evaluation.endswith("--video-episodes 0 1") and "--max-steps" not in evaluation
     assert re.search(r"--episodes 100 --workers 2 \\\n\s+\"\$\{CAM\[@\]\}\" --out \"\$file\" --video-episodes 0 1", script)
+
+
+def test_a_lone_last_wave_of_agent_trainings_gets_the_idle_cores(tmp_path: Path) -> None:
+    assert wave_threads(3, 2) == [1, 1, 2] and wave_threads(4, 2) == [1] * 4 and wave_threads(1, 2) == [2]
+    assert wave_threads(5, 4) == [1, 1, 1, 1, 4] and wave_threads(3, 1) == [1, 1, 1]
+    config = load_config("cpu").select(("CameraAlignment",), ("clsdp", "dp"))
+    plan = make_plan(config, BenchmarkPaths.of(config, tmp_path))
+    threads = {step.id: [job.threads for job in step_jobs(step, plan.status[step.id], config, plan.paths)]
+               for step in plan.steps if step.kind == "train"}
+    assert threads == {"CameraAlignment/clsdp/contextualizer": [1, 1, 2], "CameraAlignment/clsdp/action-expert": [1, 1, 2],
+                       "CameraAlignment/dp/action-expert": [2]}
 
 
 def test_the_cpu_plan_on_an_empty_folder_lists_every_step_to_do(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -3,8 +3,9 @@
 Each step runs as a subprocess (`python -m clsdp.cli ...`, its output in <output_root>/logs/), so
 that what ran is a command line that can be re-run by hand, and each process gets its own thread
 count: per-agent trainings of one stage run side by side, `workers` at a time with one thread
-each (`clsdp train ... --agent i --resume`, as scripts/liftbarrier_cpu.sh does), a centralized
-method's joint training runs alone with `workers` threads, demos, their depth re-render and the
+each (`clsdp train ... --agent i --resume`, as scripts/liftbarrier_cpu.sh does) and a last, smaller
+wave with the cores left to it (`wave_threads`), a centralized method's joint training runs alone
+with `workers` threads, demos, their depth re-render and the
 evaluation use `workers` worker processes of one thread. The report is regenerated in-process (`make_report`) after
 every finished cell and at the end. Every start and end goes to the timeline
 (`clsdp.benchmark.timeline`); Ctrl-C or SIGTERM stops the running processes, records the attempt
@@ -98,7 +99,16 @@ def dataset_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths, rebu
                 *(("--overwrite",) if rebuild else ())), paths.log(step))
 
 
-def train_job(step: Step, agent: int | None, config: BenchmarkConfig, paths: BenchmarkPaths) -> Job:
+def wave_threads(jobs: int, workers: int) -> list[int]:
+    """Threads for each of `jobs` trainings run `workers` at a time, in order: one each, but the runs of
+    a last, smaller wave share all the cores (a third agent on two cores, alone, gets both; a joint
+    training, one job, gets `workers`)."""
+    last = jobs % workers or workers
+    return [1 if k < jobs - last else max(1, workers // last) for k in range(jobs)]
+
+
+def train_job(step: Step, agent: int | None, config: BenchmarkConfig, paths: BenchmarkPaths,
+              threads: int = 1) -> Job:
     recipe = config.recipe(step.task)
     stage = recipe.stage(step.spec.train_field(step.stage))
     argv = ["train", step.stage, "--method", step.method, "--dataset", str(paths.dataset(step.task)),
@@ -113,7 +123,7 @@ def train_job(step: Step, agent: int | None, config: BenchmarkConfig, paths: Ben
     overrides = recipe.config_overrides(config.preset)
     if overrides:
         argv += ["--override", *overrides]
-    return Job(tuple(argv), paths.log(step, agent), threads=1 if agent is not None else config.workers)
+    return Job(tuple(argv), paths.log(step, agent), threads=threads)
 
 
 def eval_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths) -> Job:
@@ -138,7 +148,8 @@ def step_jobs(step: Step, status: Status, config: BenchmarkConfig, paths: Benchm
     if step.kind == "dataset":
         return [dataset_job(step, config, paths, status.rebuild)]
     if step.kind == "train":
-        return [train_job(step, agent, config, paths) for agent in status.agents]
+        threads = wave_threads(len(status.agents), config.workers)
+        return [train_job(step, agent, config, paths, n) for agent, n in zip(status.agents, threads, strict=True)]
     if step.kind == "eval":
         return [eval_job(step, config, paths)]
     return []
