@@ -31,8 +31,9 @@ The third agent's camera does not show in them, so the joint step is costed per 
 
 A step's estimate multiplies them by its size: demos, their depth re-render and the dataset by
 demos x expert steps x agents (the expert's mean length from the task's demo manifest once recorded,
-else docs/expert_report.json, else a quarter of the horizon); a decentralized stage by its steps x the waves of agents (ceil(agents / workers), one
-core each); the joint policy by its steps; an evaluation by episodes x horizon x agents,
+else docs/expert_report.json, else a quarter of the horizon); a decentralized stage by its steps x
+the waves of agents (ceil(agents / workers), one core each; an upper bound where a lone last wave
+gets more threads); the joint policy by its steps; an evaluation by episodes x horizon x agents,
 an upper bound: a failing episode runs to the horizon, a success ends sooner. A latent policy stage
 whose prior reads shifted frames (`latent_image_shift`) adds, per wave, the prior on SHIFTED_VIEWS - 1
 more views of every frame (`shifted_prior_frame_view`: the stage-2 step scaled by a measured ratio, below).
