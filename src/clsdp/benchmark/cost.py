@@ -27,7 +27,7 @@ method's step ratio (below; LargeDP 1.58), one process with two threads:
     CameraAlignment DP 0.236            LargeDP 0.142      (3 agents)   (median 0.228)
 
 The third agent's camera does not show in them, so the joint step is costed per step, not per agent
-(the LiftBarrier timeline's first DP run, 1151 s for 8000 steps, was 0.63x that median).
+(the LiftBarrier timeline's first DP run took 1151 s for 8000 steps).
 
 A step's estimate multiplies them by its size: demos, their depth re-render and the dataset by
 demos x expert steps x agents (the expert's mean length from the task's demo manifest once recorded,
