@@ -13,14 +13,16 @@ from clsdp.bench.data_loading import bench_data_loading
 from clsdp.config import CADENCE_FIELDS, PRESETS
 from clsdp.config.dims import TaskDims
 from clsdp.constants import OBS_IMAGE
+from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.windows import RecordedWindows
 from clsdp.methods.spec import DataView
+from helpers.demo_files import write_demo_file
 
 DIMS = TaskDims(num_agents=2, history=2, horizon=4, n_action_steps=2, image_size=8)
 
 
 @pytest.mark.parametrize("view", [DataView.OWN, DataView.JOINT])
-def test_cached_training_windows_equal_lazy_ones_and_validation_stays_lazy(
+def test_cached_training_windows_equal_lazy_ones_copy_only_training_frames_and_validation_stays_lazy(
     build: Callable[..., Path], view: DataView
 ) -> None:
     path = build(val_ratio=0.5, split_seed=7)
@@ -28,7 +30,8 @@ def test_cached_training_windows_equal_lazy_ones_and_validation_stays_lazy(
     train_lazy, train_cached = view.open(lazy, 0, "train")[0], view.open(cached, 0, "train")[0]
     assert train_lazy.cached_image_bytes == 0
     agents = 1 if view is DataView.OWN else 2
-    frames = len(train_cached.store.qpos)  # every frame of the store, both splits
+    frames = len(train_cached)  # one sample per training frame: only the training split is copied
+    assert frames < len(train_cached.store.qpos)
     assert train_cached.cached_image_bytes == agents * frames * 3 * 8 * 8
     for i in range(len(train_lazy)):
         assert torch.equal(train_lazy[i][OBS_IMAGE], train_cached[i][OBS_IMAGE])
@@ -53,3 +56,17 @@ def test_bench_data_times_both_reads_of_one_store(build: Callable[..., Path]) ->
 def test_bench_data_names_a_missing_store(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="no_store.zarr: no such folder"):
         bench_data_loading(tmp_path / "no_store.zarr")
+
+
+def test_a_split_of_scattered_episodes_is_copied_run_by_run(tmp_path: Path) -> None:
+    demos = write_demo_file(tmp_path / "demos", steps=(3, 4, 5, 6, 7))
+    path = tmp_path / "dataset.zarr"
+    build_dataset(BuildConfig(demos=(demos,), out=path, image_size=8, val_ratio=0.4, split_seed=3))
+    lazy, cached = (RecordedWindows(path, DIMS, cache_train_images=c) for c in (False, True))
+    for split in ("train", "val"):
+        plain = DataView.OWN.open(lazy, 1, split)[0]
+        copied = DataView.OWN.open(cached, 1, split)[0] if split == "train" else plain
+        assert all(torch.equal(plain[i][OBS_IMAGE], copied[i][OBS_IMAGE]) for i in range(len(plain)))
+    train = DataView.OWN.open(cached, 1, "train")[0]
+    assert train.cached_image_bytes == len(train) * 3 * 8 * 8
+    assert train.episodes == [1, 2, 4]  # two runs, the first not at the store's start

@@ -46,9 +46,9 @@ class TrainConfig:
     seed: int = 0
     num_workers: int = 0
     cache_images: bool = False
-    """Copy the dataset's images into RAM when training starts instead of decompressing a zarr chunk
-    per sample (the same batches; `clsdp bench data` times both and reports the copy's size). Costs the
-    store's frames x agents read x 3 x h x w bytes in each training process, so the paper preset's
+    """Copy the training split's images into RAM when training starts instead of decompressing a zarr
+    chunk per sample (the same batches; `clsdp bench data` times both and reports the copy's size). Costs
+    the training frames x agents read x 3 x h x w bytes in each training process, so the paper preset's
     224 px images keep it off."""
     ema: EMAConfig = field(default_factory=EMAConfig)
 

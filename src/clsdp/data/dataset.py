@@ -5,7 +5,8 @@ plus the privileged future joints of all agents, for the decentralized CLS-DP st
 `JointWindowedDataset` gives every agent's observations and the concatenated joint action, for
 the centralized DP baseline, or one agent's own action, for a per-agent policy that reads every
 agent's view. Both follow the timeline of `clsdp.data.sampler` (one sample per episode step),
-read images lazily from the zarr store (or from an optional in-memory copy), and batch with
+read images lazily from the zarr store (or from an optional in-memory copy of the split's own
+frames), and batch with
 torch's default collate (INSTRUCTION becomes a list[str]). Nothing is written.
 
 A sample holds the keys listed in each class's docstring; the geometry keys (`GEOMETRY_OBS_KEYS`:
@@ -82,18 +83,19 @@ class _WindowedStoreDataset(Dataset):
         self._starts = episode_starts(self.store.episode_ends)
         self._rgb = {i: self.store.rgb(i) for i in self.agents}
         if cache_images:
-            self._rgb = {i: arr[:] for i, arr in self._rgb.items()}
+            self._rgb = {i: _SplitCopy(arr, self.steps) for i, arr in self._rgb.items()}
         self.geometry_keys = tuple(k for k in GEOMETRY_OBS_KEYS if k in (observation_keys or ()))
         self._open_geometry(cache_images)
 
     def _open_geometry(self, cache: bool) -> None:
-        """The geometry arrays the asked keys read: per-frame ones lazily (or cached), cameras in memory."""
+        """The geometry arrays the asked keys read: per-frame ones lazily (or the split's frames cached),
+        cameras in memory."""
         keys = self.geometry_keys
         if keys and self.store.meta.geometry is None:
             raise ValueError(f"{self.store.path} was built without --geometry, so it has no {', '.join(keys)}; "
                              "rebuild it with `clsdp data build --geometry`")
         stored = self.store.meta.image_size
-        load = (lambda arr: arr[:]) if cache else (lambda arr: arr)
+        load = (lambda arr: _SplitCopy(arr, self.steps)) if cache else (lambda arr: arr)
         self._depth = {i: load(self.store.depth(i)) for i in self.agents} if OBS_DEPTH in keys else {}
         self._clouds = {i: load(self.store.point_cloud(i)) for i in self.agents} if OBS_POINT_CLOUD in keys else {}
         self._global = load(self.store.global_point_cloud()) if OBS_GLOBAL_POINT_CLOUD in keys else None
@@ -103,8 +105,9 @@ class _WindowedStoreDataset(Dataset):
 
     @property
     def cached_image_bytes(self) -> int:
-        """Bytes of the images held in RAM (`cache_images`); 0 when they are read from the store."""
-        return sum(int(arr.nbytes) for arr in self._rgb.values() if isinstance(arr, np.ndarray))
+        """Bytes of the images held in RAM (`cache_images`: the split's frames only); 0 when they are
+        read from the store."""
+        return sum(arr.nbytes for arr in self._rgb.values() if isinstance(arr, _SplitCopy))
 
     def __len__(self) -> int:
         return len(self.steps)
@@ -159,8 +162,32 @@ class _WindowedStoreDataset(Dataset):
         }
 
 
-def _read(array: zarr.Array | np.ndarray, indices: np.ndarray) -> np.ndarray:
-    """Rows `indices` (L,) of a (lazy zarr or in-memory) array, in one contiguous read."""
+class _SplitCopy:
+    """The rows `rows` (ascending store steps, one split's frames) of a per-frame array, held in RAM
+    and read by store step."""
+
+    def __init__(self, array: zarr.Array, rows: np.ndarray) -> None:
+        runs = np.split(rows, np.flatnonzero(np.diff(rows) != 1) + 1)  # contiguous runs: one read each
+        self.data = np.concatenate([np.asarray(array[int(run[0]) : int(run[-1]) + 1]) for run in runs])
+        self._position = np.full(array.shape[0], -1, dtype=np.int64)
+        self._position[rows] = np.arange(len(rows))
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.data.nbytes)
+
+    def rows(self, indices: np.ndarray) -> np.ndarray:
+        """Rows at store steps `indices`, which must be the split's."""
+        position = self._position[indices]
+        if (position < 0).any():
+            raise IndexError(f"store steps {indices[position < 0].tolist()} are not in this split's copy")
+        return self.data[position]
+
+
+def _read(array: zarr.Array | _SplitCopy, indices: np.ndarray) -> np.ndarray:
+    """Rows `indices` (L,) of a lazy zarr array (one contiguous read) or of the split's in-RAM copy."""
+    if isinstance(array, _SplitCopy):
+        return array.rows(indices)
     lo, hi = int(indices.min()), int(indices.max())
     return np.asarray(array[lo : hi + 1])[indices - lo]
 

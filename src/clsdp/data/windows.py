@@ -68,8 +68,8 @@ class RecordedWindows:
     dims: TaskDims
     observation_keys: Collection[str] | None = None
     cache_train_images: bool = False
-    """Copy the store's images into RAM for the training split's windows (`TrainConfig.cache_images`);
-    the validation split, read only at validation, stays lazy."""
+    """Copy the training split's frames into RAM for its windows (`TrainConfig.cache_images`); the
+    validation split, read only at validation, stays lazy."""
 
     def splits(self) -> tuple[Split, ...]:
         is_val = DatasetStore.open(self.path).is_val  # (E,) bool
