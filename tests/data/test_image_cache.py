@@ -63,10 +63,7 @@ def test_a_split_of_scattered_episodes_is_copied_run_by_run(tmp_path: Path) -> N
     path = tmp_path / "dataset.zarr"
     build_dataset(BuildConfig(demos=(demos,), out=path, image_size=8, val_ratio=0.4, split_seed=3))
     lazy, cached = (RecordedWindows(path, DIMS, cache_train_images=c) for c in (False, True))
-    for split in ("train", "val"):
-        plain = DataView.OWN.open(lazy, 1, split)[0]
-        copied = DataView.OWN.open(cached, 1, split)[0] if split == "train" else plain
-        assert all(torch.equal(plain[i][OBS_IMAGE], copied[i][OBS_IMAGE]) for i in range(len(plain)))
-    train = DataView.OWN.open(cached, 1, "train")[0]
+    plain, train = DataView.OWN.open(lazy, 1, "train")[0], DataView.OWN.open(cached, 1, "train")[0]
+    assert all(torch.equal(plain[i][OBS_IMAGE], train[i][OBS_IMAGE]) for i in range(len(plain)))
     assert train.cached_image_bytes == len(train) * 3 * 8 * 8
     assert train.episodes == [1, 2, 4]  # two runs, the first not at the store's start

@@ -6,8 +6,8 @@ plus the privileged future joints of all agents, for the decentralized CLS-DP st
 the centralized DP baseline, or one agent's own action, for a per-agent policy that reads every
 agent's view. Both follow the timeline of `clsdp.data.sampler` (one sample per episode step),
 read images lazily from the zarr store (or from an optional in-memory copy of the split's own
-frames), and batch with
-torch's default collate (INSTRUCTION becomes a list[str]). Nothing is written.
+frames), and batch with torch's default collate (INSTRUCTION becomes a list[str]). Nothing is
+written.
 
 A sample holds the keys listed in each class's docstring; the geometry keys (`GEOMETRY_OBS_KEYS`:
 depth, camera matrices, point clouds) are added only when named in `observation_keys`, and only
