@@ -42,6 +42,9 @@ def test_rows_conditions_and_pairs(tmp_path: Path, capsys: pytest.CaptureFixture
     markdown = out.with_suffix(".md").read_text()
     assert "| lifted | 10/10 (3) | 10/10 (3) |" in markdown
     assert "| success | 8/10 (5) | 2/10 (5) |" in markdown
+    none_solved = _results(tmp_path / "none.json", set())
+    comparison_command(["--results", str(zero), str(none_solved), "--out", str(tmp_path / "cmp_none")])
+    assert "| success | 8/10 (5) | - |" in (tmp_path / "cmp_none.md").read_text()  # absent: never held or not recorded
     assert "| #1 | #2 | 7 | 1 | 1 | 0.07 |" in markdown
     before = markdown
     comparison_command(["--results", str(zero), str(deployed), "--out", str(out)])

@@ -162,14 +162,16 @@ def render_markdown(comparison: Comparison, command: str) -> str:
                      f"`{row.success.source}` |")
     names = sorted({c.name for row in comparison.rows for c in row.conditions})
     lines += ["", "## Conditions", "",
-              "Episodes in which each of the task's conditions held at some step (median first step).", "",
+              "Episodes in which each of the task's conditions held at some step (median first step). "
+              "A condition absent from a file is \"-\": it never held there, or the evaluation that wrote the "
+              "file did not record it yet (its commit tells).", "",
               "| condition | " + " | ".join(f"#{k}" for k in range(1, len(comparison.rows) + 1)) + " |",
               "|---|" + "---|" * len(comparison.rows)]
     for name in names:
         cells = []
         for row in comparison.rows:
             c = next((c for c in row.conditions if c.name == name), None)
-            cells.append(f"0/{row.success.episodes}" if c is None or c.median_first_step is None
+            cells.append("-" if c is None or c.median_first_step is None
                          else f"{c.reached}/{c.episodes} ({c.median_first_step:.0f})")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += ["", "## Pairs", "", "Per pair of runs, the seeds that one solved and the other did not (strict check), "
