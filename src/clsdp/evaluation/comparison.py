@@ -171,8 +171,7 @@ def render_markdown(comparison: Comparison, command: str) -> str:
         cells = []
         for row in comparison.rows:
             c = next((c for c in row.conditions if c.name == name), None)
-            cells.append("-" if c is None or c.median_first_step is None
-                         else f"{c.reached}/{c.episodes} ({c.median_first_step:.0f})")
+            cells.append("-" if c is None else f"{c.reached}/{c.episodes} ({c.median_first_step:.0f})")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += ["", "## Pairs", "", "Per pair of runs, the seeds that one solved and the other did not (strict check), "
               "and the exact McNemar test's two-sided p-value on them.", "",

@@ -62,18 +62,19 @@ class ConditionProgress:
     reached: int
     """Episodes in which the condition held at some step."""
     episodes: int
-    median_first_step: float | None
-    """Median over those episodes of the first step it held (None if it never did)."""
+    median_first_step: float
+    """Median over those episodes of the first step it held."""
 
 
 def condition_progress(episodes: Sequence[Episode]) -> list[ConditionProgress]:
-    """Per condition recorded in `first_steps`, ordered by how early it is typically first met."""
+    """Per condition that held in some episode (recorded in its `first_steps`), ordered by how early it is
+    typically first met."""
     names = sorted({name for e in episodes for name in e.first_steps})
     rows = []
     for name in names:
         steps = [e.first_steps[name] for e in episodes if name in e.first_steps]
-        rows.append(ConditionProgress(name, len(steps), len(episodes), float(median(steps)) if steps else None))
-    return sorted(rows, key=lambda r: (-r.reached, r.median_first_step or 0.0, r.name))
+        rows.append(ConditionProgress(name, len(steps), len(episodes), float(median(steps))))
+    return sorted(rows, key=lambda r: (-r.reached, r.median_first_step, r.name))
 
 
 def parameter_efficiency(success_percents: Sequence[float], parameters: float) -> float:

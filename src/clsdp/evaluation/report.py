@@ -316,8 +316,7 @@ def _progress(report: Report) -> list[str]:
              "| task | method | condition | episodes | median first step |", "|---|---|---|---|---|"]
     for task, label, conditions in report.progress:
         for c in conditions:
-            first = MISSING if c.median_first_step is None else f"{c.median_first_step:.0f}"
-            lines.append(f"| {task} | {label} | {c.name} | {c.reached}/{c.episodes} | {first} |")
+            lines.append(f"| {task} | {label} | {c.name} | {c.reached}/{c.episodes} | {c.median_first_step:.0f} |")
     return lines
 
 
