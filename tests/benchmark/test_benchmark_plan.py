@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from clsdp.benchmark.commands import benchmark_command
-from clsdp.benchmark.config import load_config
+from clsdp.benchmark.config import BenchmarkConfigError, load_config
 from clsdp.benchmark.cost import CostModel, estimate_seconds
 from clsdp.benchmark.plan import CONFLICT, DONE, NOT_NEEDED, TODO, BenchmarkPaths, Step, geometry_methods, make_plan
 from clsdp.benchmark.runner import step_jobs, wave_threads
@@ -26,6 +26,7 @@ from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_resu
 from clsdp.methods import DEFAULT_METHOD, METHODS, configure
 from clsdp.provenance import package_tree
 from clsdp.runs.layout import CONFIG_FILE, DATASET_FINGERPRINT, checkpoint_path, stage_run_dir
+from clsdp.seeds import EVAL_SEED_START, VAL_SEED_START
 from helpers.demo_files import write_demo_file
 
 REPO = Path(__file__).resolve().parents[2]
@@ -117,14 +118,15 @@ def _fake_checkpoint(run_dir: Path, step: int) -> Path:
 
 
 def _fake_results(path: Path, task: str, method: str, episodes: int, dataset_fingerprint: str | None = None,
-                  trained_config: dict | None = None) -> None:
-    eps = tuple(Episode(seed=1_000_000 + k, instruction="lift", success_once=k == 0, success_at_end=False, length=5,
+                  trained_config: dict | None = None, seed_split: str = "eval") -> None:
+    eps = tuple(Episode(seed=(VAL_SEED_START if seed_split == "val" else EVAL_SEED_START) + k, instruction="lift", success_once=k == 0, success_at_end=False, length=5,
                         success_original_once=k == 0, first_steps={"success": 3} if k == 0 else {})
                 for k in range(episodes))
     save_results(EvalResults(task=task, num_agents=2, method=method, method_label=METHODS[method].label, preset="cpu",
                              encoder="e", checkpoint="runs", config={}, commit="c", instruction_split="heldout",
                              parameters=Parameters(deployment=1, training_only=0), episodes=eps,
-                             dataset_fingerprint=dataset_fingerprint, trained_config=trained_config), path)
+                             seed_split=seed_split, dataset_fingerprint=dataset_fingerprint,
+                             trained_config=trained_config), path)
 
 
 def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_path: Path) -> None:
@@ -420,3 +422,31 @@ def test_select_keeps_the_configs_order() -> None:
     assert [r.task for r in picked.tasks] == ["LiftBarrier", "TakePhoto"]
     assert [s.name for s in picked.method_specs()] == BENCHMARK_METHODS[:2]
     assert dataclasses.replace(picked, tasks=config.tasks, methods=config.methods) == config
+
+
+def test_a_benchmark_on_the_validation_seeds_evaluates_there_and_refuses_evaluation_seed_results(tmp_path: Path) -> None:
+    data = json.loads((REPO / "benchmarks" / "smoke.json").read_text())
+    path = tmp_path / "val.json"
+    path.write_text(json.dumps({**data, "seed_split": "val"}))
+    config = load_config(str(path))
+    paths = BenchmarkPaths.of(config, tmp_path)
+    plan = make_plan(config, paths)
+    evaluation = next(s for s in plan.steps if s.id == f"LiftBarrier/{DEFAULT_METHOD}/eval")
+    (job,) = step_jobs(evaluation, plan.status[evaluation.id], config, paths)
+    assert "--seed-split val" in " ".join(job.argv)
+
+    results = paths.results_file("LiftBarrier", DEFAULT_METHOD)
+    _fake_results(results, "LiftBarrier", DEFAULT_METHOD, 1, seed_split="eval")
+    status = make_plan(config, paths).status[evaluation.id]
+    assert status.state == CONFLICT
+    assert "was evaluated on the eval seeds, the benchmark asks the val seeds: delete it" in status.detail
+    _fake_results(results, "LiftBarrier", DEFAULT_METHOD, 1, seed_split="val")
+    assert make_plan(config, paths).status[evaluation.id].state == DONE
+
+
+def test_a_benchmark_config_refuses_the_demo_seed_split(tmp_path: Path) -> None:
+    data = json.loads((REPO / "benchmarks" / "smoke.json").read_text())
+    path = tmp_path / "demo.json"
+    path.write_text(json.dumps({**data, "seed_split": "demo"}))
+    with pytest.raises(BenchmarkConfigError, match="seed_split: 'demo' is not 'eval' or 'val'"):
+        load_config(str(path))

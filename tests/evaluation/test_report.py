@@ -16,7 +16,7 @@ from clsdp.evaluation.results import (
     load_results_files,
     save_results,
 )
-from clsdp.seeds import EVAL_SEED_START
+from clsdp.seeds import EVAL_SEED_START, VAL_SEED_START
 
 OFFLINE = "offline-minilm-l6(frozen)+scratch-resnet18gn-w16(trained)"
 
@@ -202,6 +202,25 @@ def test_report_refuses_training_seed_results(tmp_path: Path) -> None:
     with pytest.raises(SystemExit):
         run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
     assert not (tmp_path / "out.md").exists()
+
+
+def _on_validation_seeds(data: dict) -> dict:
+    episodes = [{**e, "seed": e["seed"] - EVAL_SEED_START + VAL_SEED_START} for e in data["episodes"]]
+    return {**data, "seed_split": "val", "episodes": episodes}
+
+
+def test_a_report_of_validation_seed_results_says_so_and_refuses_mixing_splits(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _write(tmp_path / "r" / "a.json", _on_validation_seeds(_results("LiftBarrier", "dp", 1, 2)))
+    run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    md = (tmp_path / "out.md").read_text()
+    assert f"Seeds: {VAL_SEED_START}–{VAL_SEED_START + 1}. Validation seeds (recipe choices)" in md
+
+    _write(tmp_path / "r" / "b.json", _results("LiftBarrier", "clsdp", 1, 2))
+    with pytest.raises(SystemExit):
+        run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "mixed")])
+    assert "b.json: evaluated on the eval seeds, " in capsys.readouterr().err
+    assert not (tmp_path / "mixed.md").exists()
 
 
 def test_report_refuses_latent_analysis_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

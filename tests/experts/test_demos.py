@@ -15,7 +15,7 @@ from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.dataset import WindowedAgentDataset
 from clsdp.envs.make import make_env
 from clsdp.experts.demos import DemoConfig, demo_path, generate_demos
-from clsdp.seeds import EVAL_SEED_START
+from clsdp.seeds import VAL_SEED_START
 
 TASK = "LiftBarrier"
 
@@ -65,6 +65,6 @@ def test_dataset_from_demos_gives_batches_of_the_right_shape(demos, tmp_path):
     assert batch[PRIV_FUTURE_STATES].shape == (4, 2, 8, 9)
 
 
-def test_demo_seeds_may_not_reach_the_evaluation_seeds(tmp_path):
-    with pytest.raises(ValueError, match="reserved for evaluation"):
-        generate_demos(DemoConfig(task=TASK, num=2, out=tmp_path, seed_start=EVAL_SEED_START - 3))
+def test_demo_seeds_may_not_reach_the_validation_seeds(tmp_path):
+    with pytest.raises(ValueError, match="reserved for validation and evaluation"):
+        generate_demos(DemoConfig(task=TASK, num=2, out=tmp_path, seed_start=VAL_SEED_START - 3))

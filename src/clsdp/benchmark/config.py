@@ -80,7 +80,7 @@ class TaskRecipe:
     stage2: StageRecipe
     """The deployed policy's stage (every method)."""
     eval_episodes: int
-    """Held-out evaluation seeds 1 000 000, ... per method."""
+    """Held-out episodes per method, on the benchmark's `seed_split` (1 000 000, ... for `eval`)."""
     val_ratio: float = 0.1
     horizon: int | None = None
     """Evaluation episode limit; None = the task's max_episode_steps."""
@@ -139,6 +139,9 @@ class BenchmarkConfig:
     demos_from: str = ""
     """Another benchmark (a committed name or a .json path) whose demos this one reads, read-only: a
     recipe variant on the same demos. They are made there; "" = this benchmark records its own."""
+    seed_split: str = "eval"
+    """The seeds every cell is evaluated on: `eval` (the tables) or `val` (held-out validation seeds,
+    for a recipe variant that chooses between recipes without peeking at the evaluation seeds)."""
     schema: str = SCHEMA
     source: str = field(default="<config>", compare=False)
     """The file it was read from."""
@@ -303,6 +306,8 @@ def check_config(config: BenchmarkConfig) -> None:
         if source.camera_size != config.camera_size:
             raise ValueError(f"demos_from: benchmark {config.demos_from!r} records {source.camera_size}x"
                              f"{source.camera_size} cameras, this one asks {config.camera_size}")
+    if config.seed_split not in ("eval", "val"):
+        raise ValueError(f"seed_split: {config.seed_split!r} is not 'eval' or 'val' (demo seeds are a diagnostic)")
     if any(e < 0 for e in config.video_episodes):
         raise ValueError("video_episodes: episode indices must be >= 0")
     seen: set[str] = set()

@@ -411,9 +411,10 @@ def _other_recipe(what: str, trained: ExperimentConfig | None, recipe: TaskRecip
 
 
 def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset: str,
-                  fingerprint: str | None = None) -> Check:
+                  fingerprint: str | None = None, seed_split: str = "eval") -> Check:
     """`fingerprint`: the task's dataset's (results of policies trained on another are a conflict, as
-    are those of policies trained with another recipe, where the file records their config)."""
+    are those of policies trained with another recipe, where the file records their config);
+    `seed_split`: the benchmark's (results on other seeds are a conflict)."""
     path = paths.results_file(step.task, step.method)
     if not path.is_file():
         journal = journal_path(path)
@@ -430,6 +431,9 @@ def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset:
         return Check(False, f"unreadable ({error}); evaluated again")
     if (results.task, results.method) != (step.task, step.method):
         return Check(False, conflict=f"{path} holds {results.task} / {results.method}: move it away")
+    if results.seed_split != seed_split:
+        return Check(False, conflict=f"{path} was evaluated on the {results.seed_split} seeds, the benchmark "
+                     f"asks the {seed_split} seeds: delete it to evaluate again")
     n = len(results.episodes)
     if n != recipe.eval_episodes:
         return Check(False, conflict=f"{path} has {n} episodes, the recipe asks {recipe.eval_episodes}: "
@@ -509,7 +513,7 @@ def make_plan(config: BenchmarkConfig, paths: BenchmarkPaths) -> Plan:
         for spec in config.method_specs():
             cell = [s for s in task_steps if s.method == spec.name]
             evaluation = cell[-1]
-            results = check_results(recipe, evaluation, paths, config.preset, fingerprint)
+            results = check_results(recipe, evaluation, paths, config.preset, fingerprint, config.seed_split)
             plan.status[evaluation.id] = Status(CONFLICT, results.conflict) if results.conflict else \
                 _status(results, needed=True)
             needed = set(cell[0].agents) if plan.status[evaluation.id].state == TODO else set()

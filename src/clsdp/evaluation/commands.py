@@ -37,7 +37,7 @@ def eval_command(argv: list[str]) -> None:
     once = sum(e.success_once for e in results.episodes)
     end = sum(e.success_at_end for e in results.episodes)
     original = sum(bool(e.success_original_once) for e in results.episodes)
-    label = " [training seeds: diagnostic]" if results.seed_split == "demo" else ""
+    label = {"demo": " [training seeds: diagnostic]", "val": " [validation seeds]"}.get(results.seed_split, "")
     print(f"{results.task} {results.method_label}{label}: success_once {once}/{n}, success_at_end {end}/{n}, "
           f"RoboFactory original {original}/{n} -> {out}")
 

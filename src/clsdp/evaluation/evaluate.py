@@ -3,8 +3,9 @@
     clsdp eval --task LiftBarrier --method clsdp --checkpoint runs/lift --episodes 100 --workers 2 \
         --out results/LiftBarrier_clsdp.json --video-episodes 0 1
 
-Seeds are `clsdp.seeds.eval_seeds` (disjoint from every demo seed); instructions are the
-held-out phrasings unless `--instruction-split train`. Writes one results file
+Seeds are `clsdp.seeds.eval_seeds` (disjoint from every demo seed), or with `--seed-split val`
+the validation seeds (unseen scenes for choosing a recipe without peeking at the evaluation
+seeds); instructions are the held-out phrasings unless `--instruction-split train`. Writes one results file
 (`clsdp.eval/2`, see `clsdp.evaluation.results`) and optional mp4s next to it. Finished episodes
 are journaled beside it until then, so the same command run again after a kill resumes
 (`clsdp.evaluation.journal`).
@@ -19,7 +20,6 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 from clsdp.envs.registry import task_spec
 from clsdp.evaluation.journal import EvalJournal, journal_path, weights_identity
@@ -29,7 +29,7 @@ from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, get_method
 from clsdp.models.action_expert import LatentFrom
 from clsdp.provenance import args_config, git_commit, package_tree
 from clsdp.runs.team import TeamLoader, check_camera
-from clsdp.seeds import check_demo_seeds, eval_seeds
+from clsdp.seeds import SeedSplit, split_seeds
 
 
 @dataclass
@@ -44,8 +44,9 @@ class EvalArgs:
     episodes: int = 100
     seed_offset: int = 0
     """Start at the offset-th evaluation seed."""
-    seed_split: Literal["eval", "demo"] = "eval"
-    """`eval`: the held-out evaluation seeds. `demo`: the demo seeds (training scenes), a diagnostic."""
+    seed_split: SeedSplit = "eval"
+    """`eval`: the held-out evaluation seeds. `val`: the held-out validation seeds (recipe choices).
+    `demo`: the demo seeds (training scenes), a diagnostic."""
     workers: int = 1
     instruction_split: str | None = None
     """`heldout` or `train` phrasings (default: heldout for eval seeds, train for demo seeds)."""
@@ -73,11 +74,8 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     method = get_method(args.method)
     loader = TeamLoader(args.checkpoint, method.name, spec.num_agents,
                         DeploySettings(args.sampler, args.num_inference_steps, args.latent_from))
-    seeds = eval_seeds(args.episodes, args.seed_offset) if args.seed_split == "eval" else \
-        list(range(args.seed_offset, args.seed_offset + args.episodes))
-    if args.seed_split == "demo":
-        check_demo_seeds(args.seed_offset, args.episodes)
-    instruction_split = args.instruction_split or ("heldout" if args.seed_split == "eval" else "train")
+    seeds = split_seeds(args.seed_split, args.episodes, args.seed_offset)
+    instruction_split = args.instruction_split or ("train" if args.seed_split == "demo" else "heldout")
     out = args.out or Path("results") / f"{spec.name}_{args.method}.json"
     settings = RolloutSettings(
         task=spec.name, make_team=loader, camera_hw=(args.camera_height, args.camera_width),

@@ -188,13 +188,17 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
         raise ReportError("no results files (schema clsdp.eval/2) found")
     loaded = sorted(loaded, key=lambda item: item[0].as_posix())
     by_method: dict[str, dict[str, tuple[str, EvalResults]]] = {}
+    split_file, split_of = loaded[0]
     for path, results in loaded:
         if results.method in METHODS and METHODS[results.method].diagnostic:
             raise ReportError(f"{path}: method {results.method!r} reads privileged simulator state (a diagnostic); "
                               "it does not belong in the tables")
-        if results.seed_split != "eval":
-            raise ReportError(f"{path}: evaluated on {results.seed_split} (training) seeds, a diagnostic that "
+        if results.seed_split == "demo":
+            raise ReportError(f"{path}: evaluated on the demo (training) seeds, a diagnostic that "
                               "does not belong in the tables; evaluate on the evaluation seeds")
+        if results.seed_split != split_of.seed_split:
+            raise ReportError(f"{path}: evaluated on the {results.seed_split} seeds, {split_file} on the "
+                              f"{split_of.seed_split} seeds; a report's tables use one seed split")
         if results.config.get("latent_from", "sample") != "sample":
             raise ReportError(f"{path}: deployed with latent_from={results.config['latent_from']!r}, an analysis "
                               "that does not belong in the tables; the method deploys z as a sample of its prior")
@@ -254,7 +258,8 @@ def _header(report: Report, command: str) -> list[str]:
         f"- Success metric: `{report.key}` (RoboFactory reports `success_once`), "
         "as `success% [Wilson 95% interval]`.",
         f"- Episodes per cell: {_range(len(r.episodes) for r in results)}.",
-        f"- Seeds: {seeds}" + ("" if len(seed_sets) == 1 else " (the seed sets differ between cells)") + ".",
+        f"- Seeds: {seeds}" + ("" if len(seed_sets) == 1 else " (the seed sets differ between cells)") + "."
+        + (" Validation seeds (recipe choices), not the evaluation seeds." if results[0].seed_split == "val" else ""),
         f"- Instruction split: {', '.join(sorted({r.instruction_split for r in results}))}.",
         f"- Preset: {', '.join(sorted({r.preset for r in results}))}.",
         f"- Encoders: {', '.join(f'`{e}`' for e in encoders)}.",

@@ -23,12 +23,11 @@ from typing import Any
 
 from clsdp.atomic import atomic_write
 from clsdp.envs.registry import TASK_SPECS
+from clsdp.seeds import SEED_SPLITS
 
 SCHEMA = "clsdp.eval/2"
 SCHEMA_V1 = "clsdp.eval/1"
 _SCHEMA_FAMILY = "clsdp.eval/"
-SEED_SPLITS = ("eval", "demo")
-"""`eval`: the held-out evaluation seeds; `demo`: seeds the demos were recorded on (diagnostic only)."""
 
 
 class ResultsFileError(ValueError):
@@ -86,7 +85,7 @@ class EvalResults:
     parameters: Parameters
     episodes: tuple[Episode, ...]
     seed_split: str = "eval"
-    """One of SEED_SPLITS; reports refuse `demo` (training-seed) results in their tables."""
+    """One of `clsdp.seeds.SEED_SPLITS`; reports refuse `demo` (training-seed) results in their tables."""
     dataset_fingerprint: str | None = None
     """`DatasetStore.fingerprint` of the dataset the policies were trained on (None: not recorded)."""
     trained_config: dict[str, Any] | None = None

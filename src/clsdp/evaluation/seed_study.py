@@ -118,8 +118,8 @@ def build_groups(loaded: Sequence[tuple[Path, EvalResults]]) -> tuple[Group, ...
     by_cell: dict[tuple[str, str], list[tuple[Path, EvalResults]]] = {}
     seeds_of_task: dict[str, tuple[Path, tuple[int, ...]]] = {}
     for path, results in sorted(loaded, key=lambda item: item[0].as_posix()):
-        if results.seed_split != "eval":
-            raise ReportError(f"{path}: evaluated on {results.seed_split} (training) seeds; use evaluation-seed results")
+        if results.seed_split == "demo":
+            raise ReportError(f"{path}: evaluated on the demo (training) seeds; use held-out seeds")
         seeds = tuple(sorted(e.seed for e in results.episodes))
         first_path, first_seeds = seeds_of_task.setdefault(results.task, (path, seeds))
         if seeds != first_seeds:
