@@ -43,13 +43,13 @@ class EvalArgs:
     """A registered method (`clsdp.methods`)."""
     episodes: int = 100
     seed_offset: int = 0
-    """Start at the offset-th evaluation seed."""
+    """Start at the offset-th seed of the split."""
     seed_split: SeedSplit = "eval"
     """`eval`: the held-out evaluation seeds. `val`: the held-out validation seeds (recipe choices).
     `demo`: the demo seeds (training scenes), a diagnostic."""
     workers: int = 1
     instruction_split: str | None = None
-    """`heldout` or `train` phrasings (default: heldout for eval seeds, train for demo seeds)."""
+    """`heldout` or `train` phrasings (default: heldout for eval and val seeds, train for demo seeds)."""
     sampler: str | None = None
     """ddpm (default: the checkpoint's) or ddim."""
     num_inference_steps: int | None = None
