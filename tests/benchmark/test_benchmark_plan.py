@@ -14,7 +14,17 @@ import pytest
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import BenchmarkConfigError, load_config
 from clsdp.benchmark.cost import CostModel, estimate_seconds
-from clsdp.benchmark.plan import CONFLICT, DONE, NOT_NEEDED, TODO, BenchmarkPaths, Step, geometry_methods, make_plan
+from clsdp.benchmark.plan import (
+    CONFLICT,
+    DONE,
+    NOT_NEEDED,
+    TODO,
+    UNCHECKED_CONFIG,
+    BenchmarkPaths,
+    Step,
+    geometry_methods,
+    make_plan,
+)
 from clsdp.benchmark.runner import step_jobs, wave_threads
 from clsdp.benchmark.timeline import Timeline
 from clsdp.config import PRESETS, apply_overrides, to_dict
@@ -141,7 +151,7 @@ def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_pat
     plan = make_plan(config, paths)
     state = {s.id: plan.status[s.id] for s in plan.steps}
     assert state[f"LiftBarrier/{default.name}/eval"].state == DONE
-    assert state[f"LiftBarrier/{default.name}/eval"].detail == "success 1/1"
+    assert state[f"LiftBarrier/{default.name}/eval"].detail == f"success 1/1 ({UNCHECKED_CONFIG})"
     assert {state[f"LiftBarrier/{default.name}/{stage}"].state for stage in default.stages} == {NOT_NEEDED}
     resumed = state[f"LiftBarrier/{joint.name}/{joint.policy_stage}"]
     assert (resumed.state, resumed.detail, resumed.left) == (TODO, "steps 2/4", 0.5)
@@ -247,6 +257,8 @@ def test_a_run_or_results_file_trained_with_another_recipe_is_a_conflict_in_the_
         _fake_results(results, "LiftBarrier", default.name, 1, trained_config=trained and to_dict(trained))
         status = make_plan(config, paths).status[f"LiftBarrier/{default.name}/eval"]
         assert status.state == state, trained
+        if state == DONE:
+            assert status.detail == "success 1/1" + (f" ({UNCHECKED_CONFIG})" if trained is None else "")
     assert status.detail == (f"{results} was trained with action_expert.latent_image_shift = 0 (the recipe: 4): "
                              "delete it and the runs to train and evaluate again")
     _fake_results(results, "LiftBarrier", default.name, 1, trained_config={"action_expert": "x"})

@@ -29,7 +29,8 @@ the task's on disk (their recorded `DatasetStore.fingerprint` differs: the demos
 again), or with another config than the recipe gives today (the preset, the method's `configure`
 and the recipe's overrides) in a field the stage reads (`MethodSpec.config_sections`; the data's
 dims and the training cadence aside): a preset change makes the cells it concerns stale, and only
-those. Results files written before they recorded `trained_config` cannot be checked so.
+those. Results files written before they recorded `trained_config` cannot be checked so: the plan
+says so beside their success.
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_
 Kind = Literal["demos", "depth", "dataset", "train", "eval", "report"]
 DONE, TODO, NOT_NEEDED, CONFLICT = "done", "to do", "not needed", "conflict"
 REPORT_STEP = "report"
+UNCHECKED_CONFIG = "training config not recorded: unchecked against the recipe"
 TIMELINE_FILE = "timeline.txt"
 
 
@@ -449,7 +451,8 @@ def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset:
     if stale:
         return Check(False, conflict=stale)
     wins = sum(e.success_once for e in results.episodes)
-    return Check(True, f"success {wins}/{n}", left=0.0)
+    unchecked = f" ({UNCHECKED_CONFIG})" if results.trained_config is None else ""
+    return Check(True, f"success {wins}/{n}{unchecked}", left=0.0)
 
 
 def report_command(paths: BenchmarkPaths) -> str:
