@@ -11,8 +11,19 @@ import pytest
 import torch
 
 from clsdp.config.dims import TaskDims
-from clsdp.constants import ACTION_DIM, INSTRUCTION, LOCAL_OBS_KEYS, OBS_IMAGE, OBS_STATE, PRIV_FUTURE_STATES, agent_uid
+from clsdp.constants import (
+    ACTION_DIM,
+    GLOBAL_CAMERA,
+    INSTRUCTION,
+    LOCAL_OBS_KEYS,
+    OBS_IMAGE,
+    OBS_STATE,
+    PRIV_FUTURE_STATES,
+    agent_camera,
+    agent_uid,
+)
 from clsdp.data.build import BuildConfig, build_dataset
+from clsdp.envs.episode import reset_episode
 from clsdp.envs.make import make_env
 from clsdp.evaluation.rollout import RolloutSettings, evaluate, run_episode
 from clsdp.experts.demos import DemoConfig, generate_demos
@@ -118,11 +129,36 @@ class ReplayTeam:
         return step
 
 
-def test_episodes_record_the_first_step_of_every_task_condition(tiny_run: Path) -> None:
+def _demo_actions(tiny_run: Path) -> dict[str, np.ndarray]:
+    """The recorded actions of the fixture's demo of seed 0, per agent."""
     demo = tiny_run.parent / "demos" / "LiftBarrier" / "seed_0000000.h5"
     with h5py.File(demo) as f:
         flat = f["traj_0/actions"][:]  # (T, N * 8), agent i in columns [8i, 8i + 8)
-    actions = {agent_uid(i): flat[:, ACTION_DIM * i : ACTION_DIM * (i + 1)] for i in range(2)}
+    return {agent_uid(i): flat[:, ACTION_DIM * i : ACTION_DIM * (i + 1)] for i in range(2)}
+
+
+def test_without_the_global_camera_every_agent_sees_and_does_the_same(tiny_run: Path) -> None:
+    """Evaluation renders only the agents' cameras: along a replayed demo, leaving the global camera
+    out changes no agent's image or state, and the episode's result is the same."""
+    actions = _demo_actions(tiny_run)
+    envs = [make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA, global_camera=g) for g in (True, False)]
+    observations = [reset_episode(env, 0)[0] for env in envs]
+    assert set(observations[0]["sensor_data"]) - set(observations[1]["sensor_data"]) == {GLOBAL_CAMERA}
+    for t in range(len(actions[agent_uid(0)])):
+        for uid in (agent_camera(0), agent_camera(1)):
+            assert torch.equal(observations[0]["sensor_data"][uid]["rgb"], observations[1]["sensor_data"][uid]["rgb"]), t
+        for uid in actions:
+            assert torch.equal(observations[0]["agent"][uid]["qpos"], observations[1]["agent"][uid]["qpos"]), t
+        observations = [env.step({k: v[t] for k, v in actions.items()})[0] for env in envs]
+    settings = RolloutSettings(task="LiftBarrier", make_team=None, camera_hw=CAMERA, hold_after_success=2)
+    results = [run_episode(env, ReplayTeam(actions), settings, seed=0) for env in envs]
+    for env in envs:
+        env.close()
+    assert results[0] == results[1] and results[0].success_once
+
+
+def test_episodes_record_the_first_step_of_every_task_condition(tiny_run: Path) -> None:
+    actions = _demo_actions(tiny_run)
     env = make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA)
     settings = RolloutSettings(task="LiftBarrier", make_team=None, camera_hw=CAMERA, hold_after_success=2)
     result = run_episode(env, ReplayTeam(actions), settings, seed=0)  # the demo's own seed: a replay

@@ -17,20 +17,24 @@ from clsdp.methods import STEP_COST_BASELINES
 
 
 def env_command(argv: list[str]) -> None:
-    """Median ms per env step, fast vs stock Panda meshes, side by side."""
+    """Median ms per env step, fast vs stock Panda meshes and all head cameras vs the agents', side by side."""
     from clsdp.bench.env_step import EnvBenchArgs, bench_env
 
     args = tyro.cli(EnvBenchArgs, args=argv, prog="clsdp bench env")
     result = bench_env(args)
+    text = json.dumps(result, indent=2)
+    if args.out is not None:
+        atomic_write(args.out, text + "\n")
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(text)
         return
     table = Table(title=f"{result['task']}: {result['cameras']} head cameras at {args.camera_size}x{args.camera_size}, rgb obs")
-    table.add_column("render profile")
+    table.add_column("setup")
     table.add_column("median ms / step", justify="right")
-    for profile, ms in result["median_ms_per_step"].items():
-        table.add_row(profile, f"{ms:.1f}")
+    for setup, ms in result["median_ms_per_step"].items():
+        table.add_row(setup, f"{ms:.1f}")
     table.add_row("speed-up (stock / fast)", f"{result['speedup_fast_vs_stock']:.2f}x")
+    table.add_row("speed-up (all cameras / agents' cameras, fast)", f"{result['speedup_agent_cameras_vs_all']:.2f}x")
     Console().print(table)
     print(json.dumps(result))
 

@@ -12,6 +12,9 @@ All episode randomness (layout and instruction) comes from ManiSkill's seeded pe
 RNG, so ``reset(seed=s)`` alone fixes an episode. Physics runs at 100 Hz with 20 Hz control in
 every task, and shadows are off by default in demos and evaluation alike. `workspace_box` is the
 region above the table that point clouds keep (the demo depth replay records it for the dataset).
+``global_camera=False`` leaves the global head camera out of the sensors: no policy reads it (the
+datasets hold the agents' cameras only), and rendering it is a quarter to a third of a step
+(`clsdp bench env`).
 """
 
 from __future__ import annotations
@@ -109,6 +112,7 @@ class MultiArmTableEnv(BaseEnv):
         *args: Any,
         render_profile: RenderProfile = "fast",
         instruction_split: instructions.Split = "train",
+        global_camera: bool = True,
         **kwargs: Any,
     ):
         if render_profile not in RENDER_PROFILES:
@@ -117,6 +121,7 @@ class MultiArmTableEnv(BaseEnv):
             raise ValueError(f"instruction_split must be one of {instructions.SPLITS}, got {instruction_split!r}")
         self.render_profile = render_profile
         self.instruction_split = instruction_split
+        self.global_camera = global_camera
         self.phrasings = instructions.phrasings(self.TASK_NAME, instruction_split)
         kwargs.setdefault("control_mode", "pd_joint_pos")
         agent_cls = panda_agent_class(render_profile)
@@ -149,7 +154,7 @@ class MultiArmTableEnv(BaseEnv):
     def _default_sensor_configs(self) -> list[CameraConfig]:
         return [
             CameraConfig(uid, cam.pose(), CAMERA_WIDTH, CAMERA_HEIGHT, CAMERA_FOVY, cam.near, cam.far)
-            for uid, cam in self.HEAD_CAMERAS.items()
+            for uid, cam in self.HEAD_CAMERAS.items() if self.global_camera or uid != GLOBAL_CAMERA
         ]
 
     @property
@@ -306,6 +311,6 @@ def _check_action(action: Any, num_agents: int) -> None:
             raise ValueError(f"action[{uid!r}] contains NaN or inf: {array.tolist()}")
 
 
-def camera_uids(num_agents: int) -> list[str]:
-    """All head-camera sensor uids of a task: one per agent, then the global camera."""
-    return [agent_camera(i) for i in range(num_agents)] + [GLOBAL_CAMERA]
+def camera_uids(num_agents: int, global_camera: bool = True) -> list[str]:
+    """A task's head-camera sensor uids: one per agent, then the global camera (unless `global_camera` is False)."""
+    return [agent_camera(i) for i in range(num_agents)] + [GLOBAL_CAMERA] * global_camera

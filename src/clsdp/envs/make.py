@@ -21,6 +21,7 @@ def make_env(
     render_profile: str = "fast",
     instruction_split: str = "train",
     camera_size: tuple[int, int] | None = None,
+    global_camera: bool = True,
     **kwargs: Any,
 ) -> gym.Env:
     """Create task `task` (``LiftBarrier`` or ``LiftBarrier-rf``).
@@ -31,6 +32,7 @@ def make_env(
         render_profile: ``fast`` (decimated Panda visuals) or ``stock``.
         instruction_split: ``train`` or ``heldout`` phrasings.
         camera_size: (height, width) of every head camera; default the task's 240 x 320.
+        global_camera: False leaves the global head camera out (the agents' cameras are all a policy reads).
         kwargs: passed to `gymnasium.make` (num_envs, sim_backend, max_episode_steps, ...).
     """
     spec = task_spec(task)
@@ -48,5 +50,6 @@ def make_env(
         obs_mode=obs_mode,
         render_profile=render_profile,
         instruction_split=instruction_split,
+        global_camera=global_camera,
         **kwargs,
     )

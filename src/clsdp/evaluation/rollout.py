@@ -12,13 +12,17 @@ episode starts from a rebuilt scene (`reset_episode`: a reused PhysX scene remem
 episodes' contacts), diffusion noise comes from one generator per agent seeded by (seed, agent),
 and each worker runs one thread, so results depend only on the seeds, not on the worker count
 or on which episodes a worker ran before. Each
-worker builds its team first and renders depth only for a team that reads geometry keys.
+worker builds its team first and renders depth only for a team that reads geometry keys. It
+renders only the agents' head cameras, all a policy reads; an episode that makes a video runs on
+a second env, built when first needed, that adds the global camera to the video's tiles. The
+global camera changes neither the physics nor the agents' images, so both envs give the same
+episode.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
@@ -75,16 +79,45 @@ def obs_mode_for(team: Team) -> str:
     return DEPTH_OBS_MODE if team.needs_depth else "rgb"
 
 
-def _start_worker(settings: RolloutSettings) -> tuple[gym.Env, Team, RolloutSettings]:  # noqa: F821
-    """A worker's team, then its env in the obs mode the team needs, built once; one torch thread, so
-    results do not depend on the worker count."""
-    from clsdp.envs.make import make_env
+@dataclass
+class EvalWorker:
+    """A worker's team and its envs, each built once: `env` with the agents' head cameras only, and
+    the one for video episodes, with the global camera too, when an episode first asks for it."""
 
+    settings: RolloutSettings
+    team: Team
+    env: gym.Env = field(init=False)
+    _video_env: gym.Env | None = field(default=None, init=False)
+
+    def __post_init__(self) -> None:
+        self.env = self._make_env(global_camera=False)
+
+    def env_for(self, seed: int) -> gym.Env:
+        """The env to run `seed` on: the video env when the episode is recorded."""
+        if not is_recorded(self.settings, seed):
+            return self.env
+        if self._video_env is None:
+            self._video_env = self._make_env(global_camera=True)
+        return self._video_env
+
+    def _make_env(self, global_camera: bool) -> gym.Env:
+        from clsdp.envs.make import make_env
+
+        s = self.settings
+        return make_env(s.task, obs_mode=obs_mode_for(self.team), camera_size=s.camera_hw, global_camera=global_camera,
+                        instruction_split=s.instruction_split, render_profile=s.render_profile)
+
+
+def is_recorded(settings: RolloutSettings, seed: int) -> bool:
+    """Whether episode `seed` makes a video."""
+    return settings.video_dir is not None and seed in settings.video_seeds
+
+
+def _start_worker(settings: RolloutSettings) -> EvalWorker:
+    """A worker's team, then its env in the obs mode the team needs; one torch thread, so results do
+    not depend on the worker count."""
     torch.set_num_threads(1)
-    team = settings.make_team()
-    env = make_env(settings.task, obs_mode=obs_mode_for(team), camera_size=settings.camera_hw,
-                   instruction_split=settings.instruction_split, render_profile=settings.render_profile)
-    return env, team, settings
+    return EvalWorker(settings, settings.make_team())
 
 
 def agent_generators(seed: int, num_agents: int) -> list[torch.Generator]:
@@ -99,8 +132,8 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
     team.reset()
     generators = agent_generators(seed, team.num_agents)
     limit = settings.max_steps or task_spec(settings.task).max_episode_steps
-    record = settings.video_dir is not None and seed in settings.video_seeds
-    cameras = camera_uids(team.num_agents)
+    record = is_recorded(settings, seed)
+    cameras = camera_uids(team.num_agents, env.unwrapped.global_camera) if record else []
     frames = [tile_cameras(obs, cameras)] if record else []
     first_steps: dict[str, int] = {}
     success, steps = False, 0
@@ -139,10 +172,9 @@ def condition_flags(info: dict) -> dict[str, bool]:
             if isinstance(v, torch.Tensor) and v.dtype == torch.bool and v.ndim == 1 and k != "fail"}
 
 
-def _worker_episode(worker: tuple[gym.Env, Team, RolloutSettings], seed: int) -> EpisodeResult:  # noqa: F821
-    """One episode on a worker's (env, team, settings)."""
-    env, team, settings = worker
-    return run_episode(env, team, settings, seed)
+def _worker_episode(worker: EvalWorker, seed: int) -> EpisodeResult:
+    """One episode on a worker's env for it and its team."""
+    return run_episode(worker.env_for(seed), worker.team, worker.settings, seed)
 
 
 def evaluate(settings: RolloutSettings, seeds: list[int], workers: int = 1,
