@@ -56,7 +56,8 @@ COMMANDS: dict[str, Command] = {
                                    "Integrated Gradients maps of the action chunk over an agent's camera."),
     "analyze attention": Command("clsdp.analysis.commands:attention_command",
                                  "Text-vs-image attention mass of the contextualizer prior."),
-    "bench env": Command("clsdp.bench.commands:env_command", "Median ms per env step, fast vs stock Panda meshes."),
+    "bench env": Command("clsdp.bench.commands:env_command",
+                         "Median ms per env step: fast vs stock Panda meshes, all head cameras vs the agents'."),
     "bench train": Command("clsdp.bench.commands:train_command",
                            "Stage-2 training samples/s and one agent's ms per chunk (DDPM-K, DDIM)."),
     "bench latency": Command("clsdp.bench.commands:latency_command",
@@ -111,8 +112,13 @@ def main(argv: list[str] | None = None) -> None:
                 sys.exit(f"clsdp {argv[0]}: unknown sub-command {argv[1]!r}")
             return
         sys.exit(f"clsdp: unknown command {argv[0]!r}; choose one of: {', '.join(dict.fromkeys(n.split()[0] for n in COMMANDS))}")
+    from clsdp.envs.registry import UnknownTaskError
+
     module, function = COMMANDS[name].target.split(":")
-    getattr(importlib.import_module(module), function)(rest)
+    try:
+        getattr(importlib.import_module(module), function)(rest)
+    except UnknownTaskError as error:  # a --task option that names no registered task, wherever it is read
+        sys.exit(f"clsdp {name}: error: {error}")
 
 
 if __name__ == "__main__":

@@ -4,8 +4,12 @@ package's code version (its git tree), which names an evaluation's journal."""
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import json
+import platform
+import shlex
 import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -36,3 +40,15 @@ def _rev_parse(revision: str) -> str:
 def args_config(args: Any) -> dict[str, Any]:
     """A command's args dataclass as JSON-ready data (paths as strings), recorded beside its results."""
     return json.loads(json.dumps(dataclasses.asdict(args), default=str))
+
+
+def run_provenance(args: Any) -> dict[str, Any]:
+    """{"command", "config", "commit"} of a run from its args dataclass (command: None outside the CLI)."""
+    return {"command": shlex.join([PROGRAM, *sys.argv[1:]]) if Path(sys.argv[0]).name == PROGRAM else None,
+            "config": args_config(args), "commit": git_commit()}
+
+
+def measurement_provenance(args: Any) -> dict[str, Any]:
+    """A benchmark measurement's provenance: the run's, plus the day and the machine it was measured on."""
+    return {**run_provenance(args), "date": datetime.date.today().isoformat(),
+            "cpu": platform.processor() or platform.machine()}

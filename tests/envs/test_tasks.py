@@ -10,6 +10,7 @@ import pytest
 import torch
 from mani_skill.utils.registration import REGISTERED_ENVS
 
+from clsdp.cli import main
 from clsdp.constants import INSTRUCTION, OBS_IMAGE, OBS_STATE, QPOS_DIM, agent_uid
 from clsdp.envs.base import camera_uids
 from clsdp.envs.make import make_env
@@ -107,6 +108,13 @@ def test_different_seeds_give_different_layouts_within_ranges(task):
 def test_unknown_task_is_a_clear_error():
     with pytest.raises(KeyError, match="unknown task 'LiftBarier'.*LiftBarrier"):
         make_env("LiftBarier")
+
+
+@pytest.mark.parametrize("command", [["bench", "env"], ["render-compare"], ["quickstart"]])
+def test_a_command_names_an_unknown_task_in_one_line(command: list[str]) -> None:
+    with pytest.raises(SystemExit, match=f"^clsdp {' '.join(command)}: error: unknown task 'NoSuchTask'; choose one of: "
+                                         "LiftBarrier,"):
+        main([*command, "--task", "NoSuchTask"])
 
 
 def test_agent_index_out_of_range_is_a_clear_error():

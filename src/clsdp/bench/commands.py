@@ -14,6 +14,7 @@ from rich.table import Table
 from clsdp.atomic import atomic_write
 from clsdp.config import PresetName
 from clsdp.methods import STEP_COST_BASELINES
+from clsdp.provenance import measurement_provenance
 
 
 def env_command(argv: list[str]) -> None:
@@ -21,7 +22,7 @@ def env_command(argv: list[str]) -> None:
     from clsdp.bench.env_step import EnvBenchArgs, bench_env
 
     args = tyro.cli(EnvBenchArgs, args=argv, prog="clsdp bench env")
-    result = bench_env(args)
+    result = {**bench_env(args), **measurement_provenance(args)}
     text = json.dumps(result, indent=2)
     if args.out is not None:
         atomic_write(args.out, text + "\n")
@@ -186,7 +187,7 @@ def data_command(argv: list[str]) -> None:
     view = DataView.JOINT if args.view == "joint" else DataView.OWN
     try:
         result = bench_data_loading(args.store, view, args.preset, args.batch_size, args.batches, args.rounds,
-                                    args.num_threads)
+                                    args.num_threads) | measurement_provenance(args)
     except FileNotFoundError as e:
         raise SystemExit(f"clsdp bench data: {e}") from None
     if not args.json:

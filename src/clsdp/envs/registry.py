@@ -32,9 +32,16 @@ TASK_SPECS: dict[str, TaskSpec] = {
 }
 
 
+class UnknownTaskError(KeyError):
+    """A task name that is not registered; the `clsdp` entry point turns it into one error line."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
 def task_spec(task: str) -> TaskSpec:
     """Look a task up by name (``LiftBarrier``) or gym id (``LiftBarrier-rf``)."""
     name = task[:-3] if task.endswith("-rf") else task
     if name not in TASK_SPECS:
-        raise KeyError(f"unknown task {task!r}; choose one of: {', '.join(TASK_SPECS)}")
+        raise UnknownTaskError(f"unknown task {task!r}; choose one of: {', '.join(TASK_SPECS)}")
     return TASK_SPECS[name]
