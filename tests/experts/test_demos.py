@@ -10,7 +10,7 @@ from mani_skill.trajectory.dataset import load_h5_data
 from mani_skill.trajectory.utils import index_dict
 from mani_skill.utils.io_utils import load_json
 
-from clsdp.constants import ACTION, ACTION_DIM, OBS_IMAGE, PRIV_FUTURE_STATES
+from clsdp.constants import ACTION, ACTION_DIM, OBS_IMAGE, PRIV_FUTURE_STATES, agent_camera
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.dataset import WindowedAgentDataset
 from clsdp.envs.make import make_env
@@ -37,7 +37,10 @@ def test_demo_file_loads_with_maniskill_and_env_states_replay_to_success(demos):
         trajectory = load_h5_data(f["traj_0"])
     steps = episode["elapsed_steps"]
     assert trajectory["actions"].shape == (steps, 2 * ACTION_DIM)  # ManiSkill's flat multi-agent actions
-    assert trajectory["obs"]["sensor_data"]["head_camera_agent0"]["rgb"].shape == (steps + 1, 32, 32, 3)
+    cameras = trajectory["obs"]["sensor_data"]
+    assert set(cameras) == {agent_camera(0), agent_camera(1)}  # not the global camera: nothing reads it
+    assert meta["env_info"]["env_kwargs"]["global_camera"] is False  # so a depth replay renders the same cameras
+    assert cameras[agent_camera(0)]["rgb"].shape == (steps + 1, 32, 32, 3)
     env = make_env(meta["env_info"]["env_id"], obs_mode="state")
     env.reset(**episode["reset_kwargs"])
     assert env.unwrapped.instructions == [episode["instruction"]]

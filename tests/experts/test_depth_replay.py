@@ -27,7 +27,9 @@ def test_depth_files_are_the_recordings_plus_depth(liftbarrier_geometry_store: G
         info = inspect_demo_file(replayed)
         assert info.has_depth and replayed.name == source.name
         with h5py.File(source, "r") as a, h5py.File(replayed, "r") as b:
-            for camera in camera_uids(info.num_agents):
+            cameras = camera_uids(info.num_agents, global_camera=False)  # as recorded: the env kwargs are replayed
+            assert set(a["traj_0/obs/sensor_data"]) == set(b["traj_0/obs/sensor_data"]) == set(cameras)
+            for camera in cameras:
                 rgb = f"traj_0/obs/sensor_data/{camera}/rgb"
                 np.testing.assert_array_equal(b[rgb][:], a[rgb][:])  # the recorded frames are kept
                 depth = b[f"traj_0/obs/sensor_data/{camera}/depth"]

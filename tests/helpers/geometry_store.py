@@ -41,7 +41,7 @@ class GeometryStore:
 
 def record_demos(folder: Path, seeds: tuple[int, ...] = SEEDS, camera_size: int = CAMERA_SIZE) -> tuple[Path, ...]:
     """Record one expert demo per seed into `folder` (rgb, like `clsdp demos`); every seed must succeed."""
-    env = make_env(TASK, obs_mode="rgb", camera_size=(camera_size, camera_size))
+    env = make_env(TASK, obs_mode="rgb", global_camera=False, camera_size=(camera_size, camera_size))
     try:
         for seed in seeds:
             recorder = EpisodeRecorder(env, folder, demo_path(folder, seed).stem, f"tests, seed {seed}")

@@ -94,19 +94,23 @@ def latency_command(argv: list[str]) -> None:
 
 
 def demos_command(argv: list[str]) -> None:
-    """Expert demos per minute (rendered and recorded) with 1 and 2 workers."""
+    """Expert demos per minute (rendered and recorded) with 1 and 2 workers, with or without the global camera."""
     from clsdp.bench.demos import DemosBenchArgs, bench_demos
 
     args = tyro.cli(DemosBenchArgs, args=argv, prog="clsdp bench demos")
-    result = bench_demos(args)
+    result = {**bench_demos(args), **measurement_provenance(args)}
+    text = json.dumps(result, indent=2)
+    if args.out is not None:
+        atomic_write(args.out, text + "\n")
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(text)
         return
     table = Table(title=f"{result['task']}: {args.num} demos, cameras {args.camera_height}x{args.camera_width}")
     table.add_column("workers", justify="right")
+    table.add_column("cameras")
     table.add_column("demos / minute", justify="right")
-    for workers, rate in result["demos_per_minute"].items():
-        table.add_row(str(workers), f"{rate:.1f}")
+    for run in result["runs"]:
+        table.add_row(str(run["workers"]), "all" if run["global_camera"] else "agents'", f"{run['demos_per_minute']:.1f}")
     Console().print(table)
     print(json.dumps(result))
 

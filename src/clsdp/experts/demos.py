@@ -40,6 +40,8 @@ class DemoConfig:
     camera_height: int = 240
     camera_width: int = 320
     render_profile: str = "fast"
+    global_camera: bool = False
+    """Also record the global head camera (no dataset or policy reads it; the agents' cameras are always recorded)."""
     max_attempts: int | None = None
     """Give up after this many seeds (default: 2 * num + 10)."""
 
@@ -101,7 +103,7 @@ def _start_worker(config: DemoConfig) -> tuple[DemoConfig, gym.Env]:
     from clsdp.envs.make import make_env
 
     return config, make_env(config.task, obs_mode="rgb", render_profile=config.render_profile,
-                            camera_size=(config.camera_height, config.camera_width))
+                            global_camera=config.global_camera, camera_size=(config.camera_height, config.camera_width))
 
 
 def _run_seed(worker: tuple[DemoConfig, gym.Env], seed: int) -> SeedOutcome:
