@@ -15,3 +15,11 @@ def test_bench_demos_times_every_setup(tmp_path: Path) -> None:
     assert [(r["workers"], r["global_camera"]) for r in result["runs"]] == [(1, False), (1, True)]
     assert all(r["demos_per_minute"] > 0 for r in result["runs"])
     assert result["commit"] == git_commit() and result["camera_hw"] == [16, 16]
+
+
+def test_readme_global_camera_figures_are_the_committed_measurement() -> None:
+    repo = Path(__file__).resolve().parents[2]
+    runs = json.loads((repo / "docs" / "results" / "bench_demos" / "LiftBarrier.json").read_text())["runs"]
+    rate = {r["global_camera"]: r["demos_per_minute"] for r in runs if r["workers"] == 1}
+    text = f"LiftBarrier {rate[False]:.1f} against {rate[True]:.1f} demos / minute with one\nworker, {rate[False] / rate[True]:.2f}x"
+    assert text in (repo / "README.md").read_text(), f"README should read: {text}"
