@@ -63,7 +63,7 @@ COMMANDS: dict[str, Command] = {
     "bench latency": Command("clsdp.bench.commands:latency_command",
                              "Per-agent ms per action chunk, CLS-DP vs centralized DP, N = 2..8."),
     "bench demos": Command("clsdp.bench.commands:demos_command",
-                           "Expert demos per minute (rendered and recorded) with 1 and 2 workers."),
+                           "Expert demos per minute (rendered and recorded) per worker count, with or without the global camera."),
     "bench step-costs": Command("clsdp.bench.commands:step_costs_command",
                                 "Each method's training step over its baseline's, side by side (benchmarks/step_costs.json)."),
     "bench data": Command("clsdp.bench.commands:data_command",
