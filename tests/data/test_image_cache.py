@@ -3,12 +3,14 @@ the training split, switched on by the cpu preset, and timed side by side by `cl
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 import torch
 
+from clsdp.bench.commands import data_command
 from clsdp.bench.data_loading import bench_data_loading
 from clsdp.config import CADENCE_FIELDS, PRESETS
 from clsdp.config.dims import TaskDims
@@ -16,6 +18,7 @@ from clsdp.constants import OBS_IMAGE
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.windows import RecordedWindows
 from clsdp.methods.spec import DataView
+from clsdp.provenance import git_commit
 from helpers.demo_files import write_demo_file
 
 DIMS = TaskDims(num_agents=2, history=2, horizon=4, n_action_steps=2, image_size=8)
@@ -51,6 +54,16 @@ def test_bench_data_times_both_reads_of_one_store(build: Callable[..., Path]) ->
     assert result["lazy_over_cached"] == pytest.approx(result["lazy_ms_per_batch"] / result["cached_ms_per_batch"])
     assert result["cache_mib"] * 2**20 == 2 * 12 * 3 * 8 * 8
     assert [len(v) for v in result["rounds_ms"].values()] == [1, 1]
+
+
+def test_bench_data_command_writes_its_measurement_with_provenance(build: Callable[..., Path], tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "bench.json"
+    data_command(["--store", str(build()), "--batch-size", "2", "--batches", "2", "--rounds", "1", "--json",
+                  "--out", str(out)])
+    result = json.loads(out.read_text())
+    assert json.loads(capsys.readouterr().out) == result
+    assert result["samples"] == 12 and result["commit"] == git_commit() and result["config"]["batches"] == 2
 
 
 def test_bench_data_names_a_missing_store(tmp_path: Path) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import tyro
 from rich.console import Console
@@ -17,15 +17,21 @@ from clsdp.methods import STEP_COST_BASELINES
 from clsdp.provenance import measurement_provenance
 
 
+def _recorded(measurement: dict, args: Any) -> tuple[dict, str]:
+    """The measurement with its provenance and as indented JSON, written to `args.out` too when given."""
+    result = {**measurement, **measurement_provenance(args)}
+    text = json.dumps(result, indent=2)
+    if args.out is not None:
+        atomic_write(args.out, text + "\n")
+    return result, text
+
+
 def env_command(argv: list[str]) -> None:
     """Median ms per env step, fast vs stock Panda meshes and all head cameras vs the agents', side by side."""
     from clsdp.bench.env_step import EnvBenchArgs, bench_env
 
     args = tyro.cli(EnvBenchArgs, args=argv, prog="clsdp bench env")
-    result = {**bench_env(args), **measurement_provenance(args)}
-    text = json.dumps(result, indent=2)
-    if args.out is not None:
-        atomic_write(args.out, text + "\n")
+    result, text = _recorded(bench_env(args), args)
     if args.json:
         print(text)
         return
@@ -98,10 +104,7 @@ def demos_command(argv: list[str]) -> None:
     from clsdp.bench.demos import DemosBenchArgs, bench_demos
 
     args = tyro.cli(DemosBenchArgs, args=argv, prog="clsdp bench demos")
-    result = {**bench_demos(args), **measurement_provenance(args)}
-    text = json.dumps(result, indent=2)
-    if args.out is not None:
-        atomic_write(args.out, text + "\n")
+    result, text = _recorded(bench_demos(args), args)
     if args.json:
         print(text)
         return
@@ -190,10 +193,11 @@ def data_command(argv: list[str]) -> None:
     args = tyro.cli(DataBenchArgs, args=argv, prog="clsdp bench data")
     view = DataView.JOINT if args.view == "joint" else DataView.OWN
     try:
-        result = bench_data_loading(args.store, view, args.preset, args.batch_size, args.batches, args.rounds,
-                                    args.num_threads) | measurement_provenance(args)
+        measurement = bench_data_loading(args.store, view, args.preset, args.batch_size, args.batches, args.rounds,
+                                         args.num_threads)
     except FileNotFoundError as e:
         raise SystemExit(f"clsdp bench data: {e}") from None
+    result, text = _recorded(measurement, args)
     if not args.json:
         table = Table(title=f"{args.store}: {view.value}, batches of {result['batch_size']} (medians)")
         table.add_column("images")
@@ -203,7 +207,4 @@ def data_command(argv: list[str]) -> None:
         table.add_row("lazy / in RAM", f"{result['lazy_over_cached']:.2f}x")
         table.add_row("RAM copy", f"{result['cache_mib']:.0f} MiB in {result['cache_seconds']:.1f} s")
         Console().print(table)
-    text = json.dumps(result, indent=2)
-    if args.out is not None:
-        atomic_write(args.out, text + "\n")
     print(text)
