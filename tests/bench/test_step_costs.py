@@ -8,10 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.bench.step_costs import PRIOR_VIEW, SCHEMA, measure_step_costs, timeable, write_step_costs
+from clsdp.bench import step_costs as step_costs_module
+from clsdp.bench.commands import step_costs_command
+from clsdp.bench.step_costs import PRIOR_VIEW, SCHEMA, measure_step_costs, timeable
 from clsdp.benchmark.cost import StepCosts, step_costs
 from clsdp.config import ExperimentConfig
 from clsdp.methods import METHODS, get_method
+from clsdp.provenance import git_commit
 
 
 def test_ratios_are_to_each_methods_own_baseline_and_the_cost_model_reads_them(
@@ -26,10 +29,24 @@ def test_ratios_are_to_each_methods_own_baseline_and_the_cost_model_reads_them(
     per_round = sorted(s / b for s, b in zip(seconds["gaudp_lite_local"], seconds["wo_cls"], strict=True))
     assert out["train_step_ratio"]["gaudp_lite_local"] == pytest.approx(sum(per_round) / 2, abs=0.01)
     path = tmp_path / "step_costs.json"
-    write_step_costs(out, path)
+    path.write_text(json.dumps(out))
     prior_rounds = sorted(s / b for s, b in zip(seconds[PRIOR_VIEW], seconds["wo_cls"], strict=True))
     assert out["shifted_prior_view_ratio"] == pytest.approx(sum(prior_rounds) / 2, rel=0.01)
     assert step_costs.__wrapped__(path) == StepCosts(out["train_step_ratio"], out["shifted_prior_view_ratio"])
+
+
+def test_the_command_writes_its_provenance_beside_ratios_the_cost_model_reads(
+        tiny_cfg: ExperimentConfig, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    real = step_costs_module.measure_step_costs
+    monkeypatch.setattr(step_costs_module, "measure_step_costs",
+                        lambda *args, **kwargs: real(*args, **kwargs, samples=8, config=tiny_cfg))
+    path = tmp_path / "benchmarks" / "step_costs.json"
+    step_costs_command(["--methods", "dense_2d", "--rounds", "1", "--steps", "1", "--warmup", "0",
+                        "--prior-frames", "4", "--out", str(path)])
+    written = json.loads(path.read_text())
+    assert written["commit"] == git_commit() and written["date"] and written["cpu"]
+    assert written["config"]["methods"] == ["dense_2d"] and written["config"]["out"] == str(path)
+    assert step_costs.__wrapped__(path) == StepCosts(written["train_step_ratio"], written["shifted_prior_view_ratio"])
 
 
 def test_a_step_costs_file_without_a_measured_prior_view_is_refused(tmp_path: Path) -> None:

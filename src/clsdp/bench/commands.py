@@ -143,7 +143,7 @@ class StepCostsArgs:
 
 def step_costs_command(argv: list[str]) -> None:
     """Each method's training step over its baseline's, side by side (benchmarks/step_costs.json)."""
-    from clsdp.bench.step_costs import measure_step_costs, write_step_costs
+    from clsdp.bench.step_costs import measure_step_costs
 
     args = tyro.cli(StepCostsArgs, args=argv, prog="clsdp bench step-costs")
     try:  # an unknown method name is a ValueError of the registry, before anything is built
@@ -152,6 +152,7 @@ def step_costs_command(argv: list[str]) -> None:
                                     num_threads=args.num_threads, prior_frames=args.prior_frames)
     except ValueError as error:
         raise SystemExit(f"clsdp bench step-costs: {error}") from None
+    result, _ = _recorded(result, args)
     table = Table(title=f"training step over its baseline's, {args.preset} preset, median of {args.rounds} rounds")
     table.add_column("method")
     table.add_column("ratio", justify="right")
@@ -161,7 +162,6 @@ def step_costs_command(argv: list[str]) -> None:
                   f"{result['shifted_prior_view_ratio']:.5f}x")
     Console().print(table)
     if args.out is not None:
-        write_step_costs(result, args.out)
         print(f"wrote {args.out}")
 
 

@@ -18,18 +18,13 @@ randomly shifted views each; its seconds per frame and view over the per-agent b
 
 from __future__ import annotations
 
-import datetime
-import json
-import platform
 import statistics
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import torch
 from torch.utils.data import DataLoader, Dataset
 
-from clsdp.atomic import atomic_write
 from clsdp.bench.timing import median_seconds
 from clsdp.config import PRESETS, ExperimentConfig
 from clsdp.methods import METHODS, configure, get_method
@@ -162,8 +157,7 @@ def measure_step_costs(methods: tuple[str, ...], centralized_baseline: str, per_
                         "listed is costed as its baseline. `shifted_prior_view_ratio`: the frozen contextualizer "
                         f"prior on one frame and one of {SHIFTED_VIEWS} shifted views ({prior_frames} frames a pass) "
                         f"over the {per_agent_baseline} step. Not a benchmark config."),
-        "measured": {"date": datetime.date.today().isoformat(), "cpu": platform.processor() or platform.machine(),
-                     "preset": preset, "num_agents": num_agents, "rounds": rounds, "steps": steps,
+        "measured": {"preset": preset, "num_agents": num_agents, "rounds": rounds, "steps": steps,
                      "torch_threads": num_threads,
                      "seconds_per_step": {n: [round(s, 6) for s in v] for n, v in seconds.items()}},
         "baselines": {"centralized": centralized_baseline, "per_agent": per_agent_baseline},
@@ -175,7 +169,3 @@ def measure_step_costs(methods: tuple[str, ...], centralized_baseline: str, per_
 def _median_ratio(seconds: list[float], baseline: list[float]) -> float:
     """The median over rounds of each round's seconds over the same round's baseline."""
     return statistics.median(s / b for s, b in zip(seconds, baseline, strict=True))
-
-
-def write_step_costs(result: dict[str, Any], path: Path) -> None:
-    atomic_write(path, json.dumps(result, indent=2) + "\n")
