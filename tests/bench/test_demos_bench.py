@@ -23,3 +23,12 @@ def test_readme_global_camera_figures_are_the_committed_measurement() -> None:
     rate = {r["global_camera"]: r["demos_per_minute"] for r in runs if r["workers"] == 1}
     text = f"LiftBarrier {rate[False]:.1f} against {rate[True]:.1f} demos / minute with one\nworker, {rate[False] / rate[True]:.2f}x"
     assert text in (repo / "README.md").read_text(), f"README should read: {text}"
+
+
+def test_readme_worker_table_is_the_committed_measurement() -> None:
+    repo = Path(__file__).resolve().parents[2]
+    runs = json.loads((repo / "docs" / "results" / "bench_demos" / "LiftBarrier_workers.json").read_text())["runs"]
+    assert [r["workers"] for r in runs] == [1, 2] and not any(r["global_camera"] for r in runs)
+    table = "| workers | demos / minute |\n|---|---|\n" + "".join(
+        f"| {r['workers']} | {r['demos_per_minute']:.1f} |\n" for r in runs)
+    assert table in (repo / "README.md").read_text(), f"README's demo throughput table should read:\n{table}"
