@@ -9,7 +9,8 @@ import pytest
 
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import BenchmarkConfigError, load_config
-from clsdp.benchmark.plan import CONFLICT, DONE, TODO, BenchmarkPaths, make_plan
+from clsdp.benchmark.plan import CONFLICT, DONE, TODO, make_plan
+from clsdp.benchmark.steps import BenchmarkPaths
 from clsdp.experts.demos import demo_path
 
 REPO = Path(__file__).resolve().parents[2]

@@ -14,18 +14,9 @@ import zarr
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import BenchmarkConfig, load_config
 from clsdp.benchmark.cost import STEP_COSTS, CostModel, estimate_seconds, expert_steps, step_costs
-from clsdp.benchmark.plan import (
-    CONFLICT,
-    DONE,
-    NOT_NEEDED,
-    TODO,
-    BenchmarkPaths,
-    Plan,
-    geometry_methods,
-    make_plan,
-    needs_geometry,
-)
+from clsdp.benchmark.plan import CONFLICT, DONE, NOT_NEEDED, TODO, Plan, make_plan
 from clsdp.benchmark.runner import step_jobs
+from clsdp.benchmark.steps import BenchmarkPaths, geometry_methods, needs_geometry
 from clsdp.benchmark.summary import format_plan
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import META_ATTR, geometry_keys

@@ -11,21 +11,13 @@ from pathlib import Path
 
 import pytest
 
+from clsdp.benchmark.checks import UNCHECKED_CONFIG
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import BenchmarkConfigError, load_config
 from clsdp.benchmark.cost import CostModel, estimate_seconds
-from clsdp.benchmark.plan import (
-    CONFLICT,
-    DONE,
-    NOT_NEEDED,
-    TODO,
-    UNCHECKED_CONFIG,
-    BenchmarkPaths,
-    Step,
-    geometry_methods,
-    make_plan,
-)
+from clsdp.benchmark.plan import CONFLICT, DONE, NOT_NEEDED, TODO, make_plan
 from clsdp.benchmark.runner import step_jobs, wave_threads
+from clsdp.benchmark.steps import BenchmarkPaths, Step, geometry_methods
 from clsdp.benchmark.timeline import Timeline
 from clsdp.config import PRESETS, apply_overrides, to_dict
 from clsdp.data.build import BuildConfig, build_dataset

@@ -8,8 +8,8 @@ import pytest
 
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import load_config
-from clsdp.benchmark.plan import BenchmarkPaths
 from clsdp.benchmark.readme import readme_section, section_markers
+from clsdp.benchmark.steps import BenchmarkPaths
 from clsdp.benchmark.timeline import Timeline
 from clsdp.envs.registry import task_spec
 

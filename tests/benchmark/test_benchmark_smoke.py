@@ -16,7 +16,8 @@ import pytest
 
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import load_config
-from clsdp.benchmark.plan import DONE, BenchmarkPaths, make_plan
+from clsdp.benchmark.plan import DONE, make_plan
+from clsdp.benchmark.steps import BenchmarkPaths
 from clsdp.benchmark.timeline import Timeline
 from clsdp.methods import DEFAULT_METHOD, get_method
 from clsdp.runs.layout import checkpoint_path, stage_run_dir

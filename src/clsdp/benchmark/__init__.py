@@ -1,9 +1,10 @@
 """`clsdp benchmark`: the resumable benchmark of every task x method (the paper's Table II / III).
 
 A committed config (`benchmarks/<name>.json`, read by `config.py` into `BenchmarkConfig` with one
-`TaskRecipe` per task) says what to run; `plan.py` turns it into steps (per task: demos -> depth,
+`TaskRecipe` per task) says what to run; `steps.py` turns it into steps (per task: demos -> depth,
 only when a method trains on geometry -> dataset -> each method's training stages -> evaluation;
-then the report), each complete when its output is; `runner.py` runs the steps still to do as `clsdp` subprocesses, per-agent trainings side by
+then the report), `checks.py` says whether each one's output is complete, and `plan.py` which are
+still needed; `runner.py` runs the steps still to do as `clsdp` subprocesses, per-agent trainings side by
 side, and appends every start and end to the timeline (`timeline.py`); `cost.py` estimates each
 step's hours from a calibrated per-step model, and `summary.py` prints the plan (`--plan`).
 
@@ -13,8 +14,9 @@ step's hours from a calibrated per-step model, and `summary.py` prints the plan 
 """
 
 from clsdp.benchmark.config import BenchmarkConfig, BenchmarkConfigError, StageRecipe, TaskRecipe, load_config
-from clsdp.benchmark.plan import BenchmarkPaths, Plan, Status, Step, make_plan
+from clsdp.benchmark.plan import Plan, Status, make_plan
 from clsdp.benchmark.runner import BenchmarkError, run_benchmark
+from clsdp.benchmark.steps import BenchmarkPaths, Step
 
 __all__ = [
     "BenchmarkConfig", "BenchmarkConfigError", "BenchmarkError", "BenchmarkPaths", "Plan", "StageRecipe", "Status",

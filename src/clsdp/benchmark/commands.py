@@ -22,9 +22,10 @@ from pathlib import Path
 import tyro
 
 from clsdp.benchmark.config import ALL, BenchmarkConfig, BenchmarkConfigError, load_config
-from clsdp.benchmark.plan import BenchmarkPaths, make_plan
+from clsdp.benchmark.plan import make_plan
 from clsdp.benchmark.readme import ReadmeError, update_readme
 from clsdp.benchmark.runner import BenchmarkError, run_benchmark
+from clsdp.benchmark.steps import BenchmarkPaths
 from clsdp.benchmark.summary import format_plan
 from clsdp.provenance import PROGRAM
 

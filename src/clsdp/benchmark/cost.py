@@ -76,7 +76,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from clsdp.benchmark.config import CONFIG_DIR, STEP_COSTS_FILE, BenchmarkConfig
-from clsdp.benchmark.plan import TODO, BenchmarkPaths, Status, Step
+from clsdp.benchmark.plan import TODO, Status
+from clsdp.benchmark.steps import BenchmarkPaths, Step
 from clsdp.envs.registry import task_spec
 from clsdp.methods.prior_cache import SHIFTED_VIEWS
 

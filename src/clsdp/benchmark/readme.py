@@ -11,7 +11,7 @@ from pathlib import Path
 
 from clsdp.atomic import atomic_write
 from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe
-from clsdp.benchmark.plan import REPORT_STEP, BenchmarkPaths
+from clsdp.benchmark.steps import REPORT_STEP, BenchmarkPaths
 from clsdp.benchmark.timeline import Timeline
 from clsdp.envs.registry import task_spec
 

@@ -31,20 +31,10 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
+from clsdp.benchmark.checks import check_report, check_training, expected_report, final_step, report_command
 from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe
-from clsdp.benchmark.plan import (
-    BenchmarkPaths,
-    Plan,
-    Status,
-    Step,
-    check_report,
-    check_training,
-    expected_report,
-    final_step,
-    geometry_methods,
-    make_plan,
-    report_command,
-)
+from clsdp.benchmark.plan import Plan, Status, make_plan
+from clsdp.benchmark.steps import BenchmarkPaths, Step, geometry_methods
 from clsdp.benchmark.timeline import Timeline
 from clsdp.evaluation.report import ReportError, make_report
 from clsdp.evaluation.results import ResultsFileError, load_results, save_results

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from clsdp.benchmark.cost import CALIBRATION, estimate_seconds, remaining_seconds
-from clsdp.benchmark.plan import DONE, Plan, geometry_methods
+from clsdp.benchmark.plan import DONE, Plan
+from clsdp.benchmark.steps import geometry_methods
 from clsdp.benchmark.timeline import Timeline
 
 
