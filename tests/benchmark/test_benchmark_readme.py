@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import json
+import re
 from pathlib import Path
 
 import pytest
 
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import load_config
+from clsdp.benchmark.cost import STEP_COSTS, estimate_seconds
+from clsdp.benchmark.plan import make_plan
 from clsdp.benchmark.readme import readme_section, section_markers
 from clsdp.benchmark.steps import BenchmarkPaths
 from clsdp.benchmark.timeline import Timeline
@@ -78,3 +82,28 @@ def test_the_committed_readme_section_is_the_committed_reports(monkeypatch: pyte
     config = load_config("cpu")
     section = readme_section(config, BenchmarkPaths.of(config))
     assert section in (repo / "README.md").read_text(), "run `clsdp benchmark --config cpu --readme README.md`"
+
+
+EMPTY_PLAN = re.compile(r"all (\w+) methods: (\d+) steps, at most ([\d.]+) h on this 2-core CPU \(([^;]+); step costs\s+"
+                        r"measured on (\d{4}-\d\d-\d\d)[;)]")
+
+
+def test_the_readme_quotes_what_the_plan_estimates_on_an_empty_folder(tmp_path: Path) -> None:
+    """The README's `--plan --root <empty folder>` hours are the cost model's, from the committed step costs."""
+    repo = Path(__file__).resolve().parents[2]
+    found = EMPTY_PLAN.search(" ".join((repo / "README.md").read_text().split()))
+    assert found, "the README's sentence on the empty-folder plan is gone"
+    config = load_config("cpu")
+    paths = BenchmarkPaths.of(config, tmp_path)
+    plan = make_plan(config, paths)
+    per_task: dict[str, float] = {}
+    for step in plan.steps:
+        if step.task:
+            per_task[step.task] = per_task.get(step.task, 0.0) + estimate_seconds(step, config, paths) / 3600
+    quoted = {task: float(hours) for task, hours in (part.rsplit(" ", 1) for part in found[4].split(", "))}
+    number_words = {"ten": 10, "eleven": 11, "twelve": 12}
+    assert number_words.get(found[1]) == len(config.method_specs())
+    assert int(found[2]) == len(plan.steps)
+    assert float(found[3]) == round(sum(per_task.values()), 1)
+    assert quoted == {task: round(hours, 1) for task, hours in per_task.items()}
+    assert found[5] == json.loads(STEP_COSTS.read_text())["measured"]["date"]
