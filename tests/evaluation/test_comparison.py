@@ -1,12 +1,13 @@
 """`clsdp report compare`: rows named by their deployment settings, conditions, paired seeds, bad input."""
 
+import dataclasses
 import json
 from pathlib import Path
 
 import pytest
 
 from clsdp.evaluation.commands import comparison_command
-from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
+from clsdp.evaluation.results import Episode, EvalResults, Parameters, load_results, save_results
 from clsdp.methods import METHODS
 from clsdp.seeds import EVAL_SEED_START
 
@@ -49,6 +50,25 @@ def test_rows_conditions_and_pairs(tmp_path: Path, capsys: pytest.CaptureFixture
     before = markdown
     comparison_command(["--results", str(zero), str(deployed), "--out", str(out)])
     assert out.with_suffix(".md").read_text() == before  # deterministic
+
+
+def test_the_failed_episodes_and_the_conditions_met_at_reset_are_counted(tmp_path: Path) -> None:
+    solved = _results(tmp_path / "a.json", {0, 1, 2})
+    results = load_results(solved)
+    at_reset = tuple(dataclasses.replace(e, first_steps={**e.first_steps, "lifted": 1}) if e.seed % 2 else e
+                     for e in results.episodes)  # odd seeds: lifted from the first step
+    save_results(dataclasses.replace(results, episodes=at_reset), solved)
+    none = _results(tmp_path / "b.json", set())
+    out = tmp_path / "cmp"
+    comparison_command(["--results", str(solved), str(none), "--out", str(out)])
+    markdown = out.with_suffix(".md").read_text()
+    conditions, failed = markdown.split("## Conditions in the failed episodes")
+    assert "| lifted | 10/10 (2; 5 from step 1) | 10/10 (3) |" in conditions
+    assert "| failed episodes | 7 | 10 |" in failed
+    assert "| lifted | 7/7 (1; 4 from step 1) | 10/10 (3) |" in failed  # failed: seeds 3..9, four of them odd
+    assert "| success |" not in failed.split("## Pairs")[0]  # it held in no failed episode
+    first = json.loads(out.with_suffix(".json").read_text())["rows"][0]
+    assert first["failures"] == 7 and first["failed_conditions"][0]["from_first_step"] == 4
 
 
 def test_two_files_of_one_method_and_settings_are_told_apart_by_folder(tmp_path: Path) -> None:

@@ -1,8 +1,8 @@
-"""Wilson interval against published values, success rate and parameter efficiency by hand."""
+"""Wilson interval against published values; success rate, parameter efficiency and condition progress by hand."""
 
 import pytest
 
-from clsdp.evaluation.metrics import parameter_efficiency, success_rate, wilson_interval
+from clsdp.evaluation.metrics import condition_progress, parameter_efficiency, success_rate, wilson_interval
 from clsdp.evaluation.results import Episode
 
 
@@ -60,3 +60,15 @@ def test_parameter_efficiency_is_mean_percent_per_million() -> None:
         parameter_efficiency([], 1_000_000)
     with pytest.raises(ValueError):
         parameter_efficiency([50.0], 0)
+
+
+def test_condition_progress_counts_episodes_median_first_step_and_those_met_at_reset() -> None:
+    def episode(seed: int, first_steps: dict[str, int]) -> Episode:
+        return Episode(seed=seed, instruction="i", success_once="success" in first_steps, success_at_end=False,
+                       length=50, first_steps=first_steps)
+
+    episodes = [episode(0, {"held": 1, "success": 40}), episode(1, {"held": 1}), episode(2, {"held": 7}),
+                episode(3, {})]
+    held, success = condition_progress(episodes)  # the most often met first
+    assert (held.name, held.reached, held.episodes, held.median_first_step, held.from_first_step) == ("held", 3, 4, 1.0, 2)
+    assert (success.name, success.reached, success.median_first_step, success.from_first_step) == ("success", 1, 40.0, 0)

@@ -245,6 +245,7 @@ def test_report_has_the_original_check_and_progress(results_dir: Path, tmp_path:
     assert "success" not in progress["DP"]
     md = out.with_name("report.md").read_text()
     assert "RoboFactory's original success checks" in md and "## Progress" in md
+    assert "| LiftBarrier | DP | both_reached | 10/10 | 14 | 0 |" in md  # none met at reset (first steps 10..19)
 
 
 def test_attention_results_add_their_section_only_when_given(results_dir: Path, tmp_path: Path) -> None:

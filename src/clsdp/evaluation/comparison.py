@@ -5,7 +5,8 @@ method on the evaluation seeds, this report takes any results files of one task 
 episodes' seeds, e.g. a benchmark cell beside the same checkpoint deployed with `--latent-from
 zero`, and writes `<out>.md` and `<out>.json` (atomically, a deterministic function of the input
 files): each file's success (our strict check and RoboFactory's original) with its Wilson 95%
-interval, how often each task condition held, and for every pair of files the episodes (same seed)
+interval, how often each task condition held (over all episodes and over the failed ones, with how
+many held from the first step, i.e. at reset), and for every pair of files the episodes (same seed)
 that one solved and the other did not, with the exact McNemar test on them. With `--common-seeds`
 the files are compared on the seeds they all have (e.g. a 50-episode variant beside a 100-episode
 cell), and the report says how many episodes of each file that keeps.
@@ -20,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -49,6 +50,9 @@ class Row:
     original: Cell | None
     """RoboFactory's original check (None where the file does not record it)."""
     conditions: tuple[ConditionProgress, ...]
+    failed_conditions: tuple[ConditionProgress, ...]
+    """The same over the episodes the strict check failed."""
+    failures: int
     episodes_in_file: int
     """The file's episodes; more than `success.episodes` when only the common seeds are compared."""
 
@@ -87,8 +91,10 @@ def row_name(results: EvalResults) -> str:
 def _row(path: Path, name: str, results: EvalResults, episodes_in_file: int) -> Row:
     has_original = all(e.success_original_once is not None for e in results.episodes)
     original = success_cell(str(path), results, "success_original_once") if has_original else None
+    failed = [e for e in results.episodes if not e.success_once]
     return Row(name, results.checkpoint, success_cell(str(path), results), original,
-               tuple(condition_progress(results.episodes)), episodes_in_file)
+               tuple(condition_progress(results.episodes)), tuple(condition_progress(failed)), len(failed),
+               episodes_in_file)
 
 
 def _distinct_names(loaded: Sequence[tuple[Path, EvalResults]]) -> list[str]:
@@ -152,6 +158,28 @@ def _seeds_line(comparison: Comparison) -> str:
     return f"Compared on the {compared} seeds every file has ({', '.join(trimmed)} episodes)."
 
 
+def _condition_cell(c: ConditionProgress | None) -> str:
+    if c is None:
+        return "-"
+    at_reset = f"; {c.from_first_step} from step 1" if c.from_first_step else ""
+    return f"{c.reached}/{c.episodes} ({c.median_first_step:.0f}{at_reset})"
+
+
+def _conditions_table(comparison: Comparison, conditions: Callable[[Row], tuple[ConditionProgress, ...]],
+                      with_failures: bool) -> list[str]:
+    """One row per condition, one column per file; `with_failures`: a first row with each file's episode count
+    (the failed ones, where no condition may have held)."""
+    names = sorted({c.name for row in comparison.rows for c in conditions(row)})
+    lines = ["| condition | " + " | ".join(f"#{k}" for k in range(1, len(comparison.rows) + 1)) + " |",
+             "|---|" + "---|" * len(comparison.rows)]
+    if with_failures:
+        lines.append("| failed episodes | " + " | ".join(str(row.failures) for row in comparison.rows) + " |")
+    for name in names:
+        cells = [_condition_cell(next((c for c in conditions(row) if c.name == name), None)) for row in comparison.rows]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def render_markdown(comparison: Comparison, command: str) -> str:
     lines = [f"# {comparison.task}: results side by side", "", f"`{command}`", "",
              _seeds_line(comparison) + " Success: episodes (95% Wilson interval, in %) under "
@@ -160,19 +188,14 @@ def render_markdown(comparison: Comparison, command: str) -> str:
     for k, row in enumerate(comparison.rows, 1):
         lines.append(f"| {k} | {row.name} | `{row.checkpoint}` | {_cell(row.success)} | {_cell(row.original)} | "
                      f"`{row.success.source}` |")
-    names = sorted({c.name for row in comparison.rows for c in row.conditions})
     lines += ["", "## Conditions", "",
-              "Episodes in which each of the task's conditions held at some step (median first step). "
-              "A condition absent from a file is \"-\": it never held there, or the evaluation that wrote the "
-              "file did not record it yet (its commit tells).", "",
-              "| condition | " + " | ".join(f"#{k}" for k in range(1, len(comparison.rows) + 1)) + " |",
-              "|---|" + "---|" * len(comparison.rows)]
-    for name in names:
-        cells = []
-        for row in comparison.rows:
-            c = next((c for c in row.conditions if c.name == name), None)
-            cells.append("-" if c is None else f"{c.reached}/{c.episodes} ({c.median_first_step:.0f})")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+              "Episodes in which each of the task's conditions held at some step (median first step; how many "
+              "held from the first step, i.e. at reset, where any did). A condition absent from a file is \"-\": "
+              "it never held there, or the evaluation that wrote the file did not record it yet (its commit "
+              "tells).", "", *_conditions_table(comparison, lambda row: row.conditions, with_failures=False)]
+    lines += ["", "## Conditions in the failed episodes", "",
+              "The same over each file's episodes that the strict check failed: how far the failures got.", "",
+              *_conditions_table(comparison, lambda row: row.failed_conditions, with_failures=True)]
     lines += ["", "## Pairs", "", "Per pair of runs, the seeds that one solved and the other did not (strict check), "
               "and the exact McNemar test's two-sided p-value on them.", "",
               "| first | second | only first | only second | both | p |", "|---|---|---|---|---|---|"]

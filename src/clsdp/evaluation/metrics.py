@@ -64,6 +64,8 @@ class ConditionProgress:
     episodes: int
     median_first_step: float
     """Median over those episodes of the first step it held."""
+    from_first_step: int = 0
+    """Episodes in which it held from the first step: met by the initial state, not by the policy."""
 
 
 def condition_progress(episodes: Sequence[Episode]) -> list[ConditionProgress]:
@@ -73,7 +75,7 @@ def condition_progress(episodes: Sequence[Episode]) -> list[ConditionProgress]:
     rows = []
     for name in names:
         steps = [e.first_steps[name] for e in episodes if name in e.first_steps]
-        rows.append(ConditionProgress(name, len(steps), len(episodes), float(median(steps))))
+        rows.append(ConditionProgress(name, len(steps), len(episodes), float(median(steps)), steps.count(1)))
     return sorted(rows, key=lambda r: (-r.reached, r.median_first_step, r.name))
 
 

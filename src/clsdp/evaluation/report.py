@@ -316,12 +316,14 @@ def _table_iii(report: Report) -> list[str]:
 def _progress(report: Report) -> list[str]:
     lines = ["## Progress: how far the policies got", "",
              "Per task and method, each condition the task reports (its success, RoboFactory's original "
-             "check and the sub-conditions): episodes in which it held at some step, and the median first "
-             "step at which it held.", "",
-             "| task | method | condition | episodes | median first step |", "|---|---|---|---|---|"]
+             "check and the sub-conditions): episodes in which it held at some step, the median first step at "
+             "which it held, and the episodes in which it held from the first step (met at reset, not by the "
+             "policy).", "",
+             "| task | method | condition | episodes | median first step | from step 1 |", "|---|---|---|---|---|---|"]
     for task, label, conditions in report.progress:
         for c in conditions:
-            lines.append(f"| {task} | {label} | {c.name} | {c.reached}/{c.episodes} | {c.median_first_step:.0f} |")
+            lines.append(f"| {task} | {label} | {c.name} | {c.reached}/{c.episodes} | {c.median_first_step:.0f} | "
+                         f"{c.from_first_step} |")
     return lines
 
 
@@ -400,7 +402,8 @@ def report_dict(report: Report, command: str) -> dict:
     if report.progress:
         data["progress"] = [{"task": t, "method_label": label,
                              "conditions": [{"name": c.name, "reached": c.reached, "episodes": c.episodes,
-                                             "median_first_step": c.median_first_step} for c in conditions]}
+                                             "median_first_step": c.median_first_step,
+                                             "from_first_step": c.from_first_step} for c in conditions]}
                             for t, label, conditions in report.progress]
     return data
 
