@@ -93,8 +93,10 @@ def test_a_journal_of_another_evaluation_is_set_aside_naming_what_differs(tmp_pa
 def test_the_plan_counts_a_journals_episodes_only_while_its_code_and_weights_stand(tmp_path: Path) -> None:
     path, checkpoint = tmp_path / "r.json.partial.jsonl", tmp_path / "step_00000010"
     checkpoint.mkdir()
-    weights = checkpoint / "ema.safetensors"
+    weights, training_weights = checkpoint / "ema.safetensors", checkpoint / "model.safetensors"
     weights.write_bytes(b"12345")
+    (checkpoint / "config.json").write_text("{}")
+    training_weights.write_bytes(b"raw")
     journal = EvalJournal(path, {"code": "a" * 40, "weights": weights_identity([checkpoint])})
     journal.start(keep=True)
     journal.append(_episode(1))
@@ -102,6 +104,8 @@ def test_the_plan_counts_a_journals_episodes_only_while_its_code_and_weights_sta
     assert resumable_episodes(path, "a" * 40) == (2, "")
     assert resumable_episodes(path, "b" * 40) == (0, "written by other code (package tree aaaaaaaaaaaa)")
     os.utime(weights, ns=(1, 1))  # copied to another machine: same content, other time
+    assert resumable_episodes(path, "a" * 40) == (2, "")
+    training_weights.unlink()  # exported: config and EMA weights only
     assert resumable_episodes(path, "a" * 40) == (2, "")
     weights.write_bytes(b"12346")  # retrained: same size, other content
     assert resumable_episodes(path, "a" * 40) == (0, "its checkpoints changed since")

@@ -5,8 +5,9 @@ Episodes depend only on their seeds (`clsdp.evaluation.rollout`), so an evaluati
 across runs: each finished episode is appended, as one JSON line, to `<out>.partial.jsonl` beside
 the results file, after a first line naming the evaluation (its arguments but the worker count,
 the package's code version, `provenance.package_tree`, so that a commit of docs or results
-leaves it, and each deployed checkpoint's files with their size and SHA-256, so that checkpoints
-copied to another machine keep it and retrained ones do not). A
+leaves it, and the files each deployed policy loads, its config and EMA weights, with their size
+and SHA-256, so that checkpoints copied to another machine, or exported by `clsdp export` and put
+back in the run's layout, keep it and retrained ones do not). A
 later run of the same evaluation reads the episodes back and rolls out only the other seeds; a
 journal of another evaluation (other arguments, code or weights) is set aside and the evaluation
 starts over, saying which entry differs. The journal is removed once the results file is written.
@@ -24,9 +25,14 @@ from typing import Any
 
 from clsdp.config import dict_differences
 from clsdp.evaluation.results import Episode
+from clsdp.runs.layout import CONFIG_FILE, EMA_FILE
 
-SCHEMA = "clsdp.eval_journal/2"
-"""/1 named weights files by modification time: such a journal is set aside."""
+DEPLOYED_FILES = (CONFIG_FILE, EMA_FILE)
+"""What evaluation reads from a checkpoint folder: the files `clsdp export` ships."""
+
+SCHEMA = "clsdp.eval_journal/3"
+"""/1 named weights files by modification time, /2 every file of a checkpoint folder (training state
+included): such a journal is set aside."""
 
 
 def journal_path(results_file: Path) -> Path:
@@ -35,9 +41,9 @@ def journal_path(results_file: Path) -> Path:
 
 
 def weights_identity(checkpoints: list[Path]) -> dict[str, dict[str, int | str]]:
-    """Each checkpoint folder's files -> their size and content digest (a retrained or replaced
-    checkpoint differs; a copy does not)."""
-    return _file_digests([f for checkpoint in checkpoints for f in sorted(checkpoint.iterdir()) if f.is_file()])
+    """The files a deployed policy loads from each checkpoint folder (config, EMA weights) -> their size
+    and content digest (a retrained or replaced checkpoint differs; a copy or an export does not)."""
+    return _file_digests([checkpoint / name for checkpoint in checkpoints for name in DEPLOYED_FILES])
 
 
 def _file_digests(files: list[Path]) -> dict[str, dict[str, int | str]]:
