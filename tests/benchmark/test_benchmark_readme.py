@@ -10,10 +10,11 @@ import pytest
 
 from clsdp.benchmark.commands import benchmark_command
 from clsdp.benchmark.config import load_config
-from clsdp.benchmark.cost import STEP_COSTS, estimate_seconds
+from clsdp.benchmark.cost import STEP_COSTS
 from clsdp.benchmark.plan import make_plan
 from clsdp.benchmark.readme import readme_section, section_markers
 from clsdp.benchmark.steps import BenchmarkPaths
+from clsdp.benchmark.summary import task_hours
 from clsdp.benchmark.timeline import Timeline
 from clsdp.envs.registry import task_spec
 
@@ -96,10 +97,7 @@ def test_the_readme_quotes_what_the_plan_estimates_on_an_empty_folder(tmp_path: 
     config = load_config("cpu")
     paths = BenchmarkPaths.of(config, tmp_path)
     plan = make_plan(config, paths)
-    per_task: dict[str, float] = {}
-    for step in plan.steps:
-        if step.task:
-            per_task[step.task] = per_task.get(step.task, 0.0) + estimate_seconds(step, config, paths) / 3600
+    per_task = {task: t.estimated / 3600 for task, t in task_hours(plan, {}).items() if task != "report"}
     quoted = {task: float(hours) for task, hours in (part.rsplit(" ", 1) for part in found[4].split(", "))}
     number_words = {"ten": 10, "eleven": 11, "twelve": 12}
     assert number_words.get(found[1]) == len(config.method_specs())
