@@ -335,16 +335,15 @@ def test_bad_input_gives_one_error_line(tmp_path: Path) -> None:
 
 
 def test_the_cost_model_is_the_liftbarrier_timelines() -> None:
-    """The constants but stage 1's and the joint step's are docs/results/liftbarrier_cpu/timeline.txt's
-    first run, divided as cost.py says."""
+    """The demo and dataset constants are docs/results/liftbarrier_cpu/timeline.txt's first run,
+    divided as cost.py says."""
     lines = (REPO / "docs" / "results" / "liftbarrier_cpu" / "timeline.txt").read_text().splitlines()
     stamps = [datetime.strptime(line.split()[0], "%Y-%m-%dT%H:%M:%SZ") for line in lines]
     took = [(b - a).total_seconds() for a, b in zip(stamps, stamps[1:], strict=False)]
-    demos, dataset, wo_train, _, _, s2 = took[:6]
+    demos, dataset = took[:2]
     frames = 100 * 114.66 * 2
     model = CostModel()
-    expected = {"demo_agent_step": demos / frames, "dataset_agent_frame": dataset / frames,
-                "stage2_step": (wo_train + s2) / 2 / 8000}
+    expected = {"demo_agent_step": demos / frames, "dataset_agent_frame": dataset / frames}
     for name, value in expected.items():
         assert getattr(model, name) == pytest.approx(value, rel=0.01), name
     expert = json.loads((REPO / "docs" / "expert_report.json").read_text())["tasks"][0]
@@ -369,6 +368,26 @@ def test_the_stage1_cost_is_the_benchmarks_uninterrupted_contextualizer_attempts
             per_step.append(float(rest[0].removesuffix("s")) / (config.recipe(task).stage1.steps * waves))
     assert len(per_step) == 3
     assert CostModel().stage1_step == pytest.approx(statistics.median(per_step), rel=0.01)
+
+
+def test_the_stage2_cost_is_the_benchmarks_uninterrupted_per_agent_attempts_on_two_agent_tasks() -> None:
+    """cost.py's per-agent stage-2 constant: the six-task benchmark's w/o CLS and CLS-DP stage-2
+    trainings of two-agent tasks up to 2026-12-21T00:00:00Z that were their step's only start and
+    ended done, seconds over the recipe's steps; their median."""
+    config = load_config("cpu")
+    starts: dict[str, int] = {}
+    per_step = []
+    for line in (REPO / "docs" / "results" / "benchmark_cpu" / "timeline.txt").read_text().splitlines():
+        stamp, event, label, *rest = line.split()
+        task, method, step = (label.split("/") + ["", ""])[:3]
+        if method not in ("wo_cls", "clsdp") or step != "action-expert" or stamp >= "2026-12-21T00:00:00Z" \
+                or TASK_SPECS[task].num_agents > config.workers:
+            continue
+        starts[label] = starts.get(label, 0) + (event == "start")
+        if event == "done" and starts[label] == 1:
+            per_step.append(float(rest[0].removesuffix("s")) / config.recipe(task).stage2.steps)
+    assert len(per_step) == 5
+    assert CostModel().stage2_step == pytest.approx(statistics.median(per_step), rel=0.01)
 
 
 def test_the_joint_step_is_the_benchmarks_uninterrupted_dp_and_large_dp_attempts() -> None:

@@ -6,13 +6,21 @@ images, the cpu preset, 2 workers; each duration is the gap to the next stamp):
 
     demos      340 s  for 100 demos x 114.66 expert steps (docs/expert_report.json) x 2 agents
     dataset     17 s  for the same 100 x 114.66 x 2 agent-frames
-    w/o CLS   1269 s  stage 2, 8000 steps, both agents side by side (one process and core each)
-    CLS-DP    1082 s  stage 2, 8000 steps, both agents side by side
 
-giving the per-unit costs below. CLS-DP's stage 1 and the joint policy's step come from the six-task
-benchmark instead (docs/results/benchmark_cpu/timeline.txt): its contextualizer attempts that trained
-from step 0 to the end with no earlier attempt, seconds over steps x waves of agents (validation every
-250):
+giving the per-unit costs below. The training steps come from the six-task benchmark instead
+(docs/results/benchmark_cpu/timeline.txt). A per-agent stage 2 (w/o CLS, CLS-DP): its attempts on
+two-agent tasks (one wave: a task with more agents than workers trains its last agent alone, on
+every core) that trained from step 0 to the end with no earlier attempt, before 2026-12-21 (before
+CLS-DP's prior read shifted frames), seconds over steps (validation every 1000):
+
+    PlaceFood           w/o CLS 0.398 s a step   CLS-DP 0.227
+    LiftBarrier         w/o CLS 0.223            CLS-DP 0.202
+    TwoRobotsStackCube                           CLS-DP 0.171   (median 0.223)
+
+(the LiftBarrier timeline's first run, 1269 s and 1082 s for 8000 steps of w/o CLS and CLS-DP on
+2026-12-14, gave 0.147, two thirds of the benchmark's step). CLS-DP's stage 1: its contextualizer
+attempts that trained from step 0 to the end with no earlier attempt, seconds over steps x waves of
+agents (validation every 250):
 
     LiftBarrier         683.6 s  2000 steps, 1 wave   0.342 s a step
     TwoRobotsStackCube  827.6 s  3000 steps, 1 wave   0.276 s
@@ -136,8 +144,9 @@ class CostModel:
     stage1_step: float = 0.322
     """One agent's stage-1 step on one core, validation included: the median of the benchmark's
     uninterrupted contextualizer attempts (1288.6 / 2000 / 2 waves, CameraAlignment)."""
-    stage2_step: float = 0.147
-    """One agent's stage-2 step on one core: (1269 + 1082) / 2 / 8000."""
+    stage2_step: float = 0.2226
+    """One agent's stage-2 step on one core, validation included: the median of the benchmark's
+    uninterrupted per-agent stage-2 attempts on two-agent tasks (1780.6 / 8000, w/o CLS on LiftBarrier)."""
     joint_step: float = 0.228
     """A joint policy's step (DP's), all cores, whatever the agent count: the median of the benchmark's
     uninterrupted DP and LargeDP attempts, each over its step ratio."""
