@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from clsdp.benchmark.cost import CALIBRATION, estimate_seconds, remaining_seconds
 from clsdp.benchmark.plan import DONE, Plan
@@ -65,8 +65,7 @@ def format_plan(plan: Plan) -> str:
         lines.append(f"{step.label:<{width}}{status.state:<12}{_hours(estimate_seconds(step, config, paths)):>8}"
                      f"{_hours(measured.get(step.id)):>9}  {status.detail}")
     per_task = task_hours(plan, measured)
-    per_task["all"] = TaskHours(*(sum(getattr(t, f) for t in per_task.values())
-                                  for f in ("steps", "done", "estimated", "left", "measured")))
+    per_task["all"] = TaskHours(*(sum(getattr(t, f.name) for t in per_task.values()) for f in fields(TaskHours)))
     lines += ["", f"{'task':<22}{'steps':>6}{'done':>6}{'est. h':>9}{'left h':>9}{'meas. h':>9}"]
     for task, t in per_task.items():
         lines.append(f"{task:<22}{t.steps:>6}{t.done:>6}{_hours(t.estimated):>9}{_hours(t.left):>9}{_hours(t.measured):>9}")
