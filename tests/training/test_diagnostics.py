@@ -102,6 +102,21 @@ def test_training_logs_validation_loss_and_open_loop_error(store: Path, tiny_cfg
     assert zero["policies"]["agent0"]["default/val"] == report["policies"]["agent0"]["default/val"]
 
 
+def test_open_loop_measures_the_named_policies_only(store: Path, tiny_cfg: ExperimentConfig, tmp_path: Path) -> None:
+    cfg = _wo_cls(tiny_cfg, steps=2)
+    train_ds, normalizer = make_dataset(store, 0, cfg.dims)
+    train(build_stage("action-expert", cfg, normalizer, None), train_ds, tmp_path / "agent0" / "action-expert", cfg)
+    (tmp_path / "agent1" / "action-expert" / "checkpoints").mkdir(parents=True)  # still training: no checkpoint yet
+    with pytest.raises(FileNotFoundError, match="agent1"):
+        run_open_loop(OpenLoopArgs(checkpoint=tmp_path, dataset=store, out=tmp_path / "all"))
+
+    report = run_open_loop(OpenLoopArgs(checkpoint=tmp_path, dataset=store, policies=("agent0",),
+                                        out=tmp_path / "diag"))
+    assert set(report["policies"]) == {"agent0"} and "--policies agent0" in report["command"]
+    with pytest.raises(ValueError, match="no policy folder agent7 .*agent0, agent1"):
+        run_open_loop(OpenLoopArgs(checkpoint=tmp_path, dataset=store, policies=("agent7",), out=tmp_path / "x"))
+
+
 def test_sampler_specs_are_parsed_with_clear_errors() -> None:
     assert parse_sampler("ddim:10") == {"sampler": "ddim", "num_inference_steps": 10}
     assert parse_sampler("default") == {}

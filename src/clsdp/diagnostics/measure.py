@@ -3,7 +3,7 @@
     clsdp diagnose open-loop --checkpoint runs/lift_wo --dataset data/LiftBarrier.zarr \
         --samplers ddpm ddim:10 --episodes 4 --out outputs/diagnose/lift_wo
 
-For each deployed policy of the run (agent<i>/ or joint/), each sampler (`ddpm`, `ddim:<steps>`
+For each deployed policy of the run (agent<i>/ or joint/; `--policies` picks some), each sampler (`ddpm`, `ddim:<steps>`
 or `default` = the checkpoint's deployment sampler; a method that is not a diffusion model runs
 its default only, and the report's `notes` say so), with z as deployed (`--latent-from`, as
 `clsdp eval`'s: `zero` measures how much a latent policy's fit relies on z; a policy without a
@@ -49,6 +49,9 @@ class OpenLoopArgs:
     `default` only, whatever is asked)."""
     latent_from: LatentFrom = "sample"
     """z of a latent policy: a sample of its prior, the prior's mean, or zero (an analysis)."""
+    policies: tuple[str, ...] = ()
+    """Only these policy folders of the run (`agent<i>` or `joint`); default: every one. A team whose
+    other agents are still training can be measured agent by agent."""
     episodes: int = 4
     """Episodes of each split (the first ones)."""
     seed: int = 0
@@ -90,8 +93,9 @@ def apply_latent_from(model: nn.Module, latent_from: LatentFrom) -> str | None:
 def open_loop_command_line(args: OpenLoopArgs, out: Path) -> str:
     """The `clsdp diagnose open-loop` command line that writes this report again."""
     latent = ["--latent-from", args.latent_from] if args.latent_from != "sample" else []
+    policies = ["--policies", *args.policies] if args.policies else []
     return shlex.join([PROGRAM, "diagnose", "open-loop", "--checkpoint", str(args.checkpoint), "--dataset",
-                       str(args.dataset), "--samplers", *args.samplers, *latent, "--episodes", str(args.episodes),
+                       str(args.dataset), "--samplers", *args.samplers, *latent, *policies, "--episodes", str(args.episodes),
                        "--seed", str(args.seed), "--out", str(out)])
 
 
@@ -109,7 +113,7 @@ def run_open_loop(args: OpenLoopArgs) -> dict:
                     "dataset_fingerprint": DatasetStore.open(args.dataset).fingerprint,
                     "command": open_loop_command_line(args, out), "config": args_config(args), "commit": git_commit(),
                     "policies": {}, "notes": {}}
-    for policy in policies_with_windows(args.checkpoint, args.dataset):
+    for policy in policies_with_windows(args.checkpoint, args.dataset, args.policies):
         name, dims = policy.name, policy.dims
         samplers, sampler_note = policy_samplers(policy.spec, args.samplers)
         notes = [n for n in (sampler_note, apply_latent_from(policy.model, args.latent_from)) if n]

@@ -34,10 +34,18 @@ class PolicyWindows:
     """{"train": ds, "val": ds}, leaving out a split the dataset lacks."""
 
 
-def policies_with_windows(run_root: Path, dataset: Path) -> Iterator[PolicyWindows]:
-    """Every deployed policy of a run root and its train / val windows of `dataset`."""
+def policies_with_windows(run_root: Path, dataset: Path, names: tuple[str, ...] = ()) -> Iterator[PolicyWindows]:
+    """Every deployed policy of a run root (or those of its folders named in `names`) and its
+    train / val windows of `dataset`."""
+    run_dirs = stage_run_dirs(run_root)
+    unknown = sorted(set(names) - {d.parent.name for d in run_dirs})
+    if unknown:
+        raise ValueError(f"no policy folder {', '.join(unknown)} under {run_root} "
+                         f"(it holds {', '.join(sorted({d.parent.name for d in run_dirs})) or 'none'})")
     found = False
-    for run_dir in stage_run_dirs(run_root):
+    for run_dir in run_dirs:
+        if names and run_dir.parent.name not in names:
+            continue
         ckpt = latest_checkpoint(run_dir)
         if ckpt is None:
             raise FileNotFoundError(f"no complete checkpoint under {run_dir}")
