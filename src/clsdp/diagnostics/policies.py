@@ -38,10 +38,10 @@ def policies_with_windows(run_root: Path, dataset: Path, names: tuple[str, ...] 
     """Every deployed policy of a run root (or those of its folders named in `names`) and its
     train / val windows of `dataset`."""
     run_dirs = stage_run_dirs(run_root)
-    unknown = sorted(set(names) - {d.parent.name for d in run_dirs})
+    held = sorted({d.parent.name for d in run_dirs})
+    unknown = sorted(set(names) - set(held))
     if unknown:
-        raise ValueError(f"no policy folder {', '.join(unknown)} under {run_root} "
-                         f"(it holds {', '.join(sorted({d.parent.name for d in run_dirs})) or 'none'})")
+        raise ValueError(f"no policy folder {', '.join(unknown)} under {run_root} (it holds {', '.join(held) or 'none'})")
     found = False
     for run_dir in run_dirs:
         if names and run_dir.parent.name not in names:
