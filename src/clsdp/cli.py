@@ -58,6 +58,8 @@ COMMANDS: dict[str, Command] = {
                                  "Text-vs-image attention mass of the contextualizer prior."),
     "bench env": Command("clsdp.bench.commands:env_command",
                          "Median ms per env step: fast vs stock Panda meshes, all head cameras vs the agents'."),
+    "bench rollout": Command("clsdp.bench.commands:rollout_command",
+                             "Evaluation ms per step, cameras rendered at every step vs at the steps a policy reads."),
     "bench train": Command("clsdp.bench.commands:train_command",
                            "Stage-2 training samples/s and one agent's ms per chunk (DDPM-K, DDIM)."),
     "bench latency": Command("clsdp.bench.commands:latency_command",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import gymnasium as gym
 import h5py
 import numpy as np
 import pytest
@@ -128,6 +129,44 @@ class ReplayTeam:
         self.t += 1
         return step
 
+    def reads_next_observation(self) -> bool:
+        return False
+
+
+class StepLog(gym.Wrapper):
+    """Records each step's actions and whether its observation was rendered."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.actions: list[dict[str, np.ndarray]] = []
+        self.rendered: list[bool] = []
+
+    def step(self, action):
+        out = self.env.step(action)
+        self.actions.append({k: np.array(v) for k, v in action.items()})
+        self.rendered.append("sensor_data" in out[0])
+        return out
+
+
+def test_skipping_the_renders_no_policy_reads_changes_no_action(tiny_run: Path) -> None:
+    """History 3, re-plans every 6 steps: the observations of steps 3-5 (0-based) of every 6 enter a
+    window and render, the others do not; the episode is the same as rendering every step."""
+    team = TeamLoader(tiny_run, "clsdp", 2)()
+    env = StepLog(make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA, global_camera=False))
+    runs = {}
+    for every_step in (True, False):
+        settings = RolloutSettings(task="LiftBarrier", make_team=None, camera_hw=CAMERA, max_steps=14,
+                                   render_every_step=every_step)
+        env.actions, env.rendered = [], []
+        runs[every_step] = run_episode(env, team, settings, eval_seeds(1)[0]), env.actions, env.rendered
+    env.close()
+    (eager, eager_actions, eager_rendered), (lazy, lazy_actions, lazy_rendered) = runs[True], runs[False]
+    assert eager_rendered == [True] * 14
+    assert lazy_rendered == [False, False, False, True, True, True] * 2 + [False, False]
+    assert lazy == eager
+    for a, b in zip(eager_actions, lazy_actions, strict=True):
+        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
 
 def _demo_actions(tiny_run: Path) -> dict[str, np.ndarray]:
     """The recorded actions of the fixture's demo of seed 0, per agent."""
@@ -211,6 +250,9 @@ class InfoEnv:
 
     def step(self, action) -> tuple:
         return {}, 0.0, False, False, self.info
+
+    def skip_sensor_data_once(self) -> None:
+        """Nothing renders here anyway."""
 
 
 def test_a_task_that_does_not_report_robofactorys_check_is_refused_not_read_as_zero() -> None:

@@ -1,5 +1,6 @@
 """The decentralized policy wrapper: chunk queue on diffusion_policy's timeline, local keys only."""
 
+import pytest
 import torch
 
 from clsdp.config import ExperimentConfig
@@ -45,6 +46,30 @@ def test_select_action_executes_indices_l_minus_one_onwards() -> None:
     assert second[OBS_STATE][0, :, 0].tolist() == [4.0, 5.0, 6.0]
     policy.reset()
     assert policy.select_action(_obs(9.0))[0, 0].item() == 202
+
+
+def test_only_the_steps_a_window_holds_need_an_observation() -> None:
+    """With history 3 and re-plans every 6 calls, calls 0 and 4-6 read their observation, 1-3 do not;
+    handing those None changes no action, and None where a window needs the step is refused."""
+    dims = TaskDims(history=3, horizon=8, n_action_steps=6)
+    full, lazy = _CountingPolicy(dims), _CountingPolicy(dims)
+    reads, full_actions, lazy_actions = [], [], []
+    for t in range(13):
+        reads.append(lazy.reads_next_observation)
+        full_actions.append(full.select_action(_obs(float(t)))[0, 0].item())
+        lazy_actions.append(lazy.select_action(_obs(float(t)) if reads[-1] else None)[0, 0].item())
+    assert reads == [True, False, False, False, True, True, True, False, False, False, True, True, True]
+    assert lazy_actions == full_actions
+    assert [w[OBS_STATE][0, :, 0].tolist() for w in lazy.windows] == [[0.0] * 3, [4.0, 5.0, 6.0], [10.0, 11.0, 12.0]]
+    lazy.reset()
+    lazy.select_action(_obs(0.0))
+    lazy.select_action(None)
+    with pytest.raises(ValueError, match="observation window holds steps"):
+        lazy.observation_window()
+    for _ in range(2):
+        lazy.select_action(None)
+    with pytest.raises(ValueError, match="enters the window of the re-plan 3 call"):
+        lazy.select_action(None)
 
 
 def test_clsdp_policy_returns_chunks_from_local_observations(tiny_cfg: ExperimentConfig) -> None:

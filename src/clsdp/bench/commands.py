@@ -1,4 +1,4 @@
-"""`clsdp bench env | train | latency | demos | step-costs | data`: thin tyro layers over the benchmark functions."""
+"""`clsdp bench env | rollout | train | latency | demos | step-costs | data`: thin tyro layers over the benchmark functions."""
 
 from __future__ import annotations
 
@@ -42,6 +42,28 @@ def env_command(argv: list[str]) -> None:
         table.add_row(setup, f"{ms:.1f}")
     table.add_row("speed-up (stock / fast)", f"{result['speedup_fast_vs_stock']:.2f}x")
     table.add_row("speed-up (all cameras / agents' cameras, fast)", f"{result['speedup_agent_cameras_vs_all']:.2f}x")
+    Console().print(table)
+    print(json.dumps(result))
+
+
+def rollout_command(argv: list[str]) -> None:
+    """Evaluation ms per step, cameras rendered at every step vs at the steps a policy reads, side by side."""
+    from clsdp.bench.rollout import RolloutBenchArgs, bench_rollout
+
+    args = tyro.cli(RolloutBenchArgs, args=argv, prog="clsdp bench rollout")
+    result, text = _recorded(bench_rollout(args), args)  # an unknown task: the entry point's one error line
+    if args.json:
+        print(text)
+        return
+    table = Table(title=f"{result['task']}, untrained {result['method']} team ({result['sampler']}): "
+                        f"{result['steps']} steps, median of {result['repeats']}")
+    table.add_column("cameras rendered")
+    table.add_column("rendered steps", justify="right")
+    table.add_column("median ms / step", justify="right")
+    for setting, ms in result["median_ms_per_step"].items():
+        table.add_row(setting, str(result["rendered_steps"][setting]), f"{ms:.1f}")
+    table.add_row("speed-up (every step / read steps only)", "", f"{result['speedup_read_steps_only']:.2f}x")
+    table.add_row("same episode", "", str(result["same_episode"]))
     Console().print(table)
     print(json.dumps(result))
 

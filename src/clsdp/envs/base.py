@@ -122,6 +122,7 @@ class MultiArmTableEnv(BaseEnv):
         self.render_profile = render_profile
         self.instruction_split = instruction_split
         self.global_camera = global_camera
+        self._skip_next_sensor_data = False
         self.phrasings = instructions.phrasings(self.TASK_NAME, instruction_split)
         kwargs.setdefault("control_mode", "pd_joint_pos")
         agent_cls = panda_agent_class(render_profile)
@@ -221,6 +222,22 @@ class MultiArmTableEnv(BaseEnv):
         _check_action(action, self.num_agents)
         return super().step(action)
 
+    def skip_sensor_data_once(self) -> None:
+        """Leave the next observation (of the next `step`) without sensor data: no camera renders, and
+        its `agent` and `extra` parts are as usual. For a step no policy reads: physics and later
+        images do not depend on rendering, so the episode is the same."""
+        self._skip_next_sensor_data = True
+
+    def reset(self, *args: Any, **kwargs: Any):
+        self._skip_next_sensor_data = False  # a reset's observation always renders
+        return super().reset(*args, **kwargs)
+
+    def _get_obs_with_sensor_data(self, info: dict, apply_texture_transforms: bool = True) -> dict:
+        if self._skip_next_sensor_data:
+            self._skip_next_sensor_data = False
+            return self._get_obs_state_dict(info)
+        return super()._get_obs_with_sensor_data(info, apply_texture_transforms)
+
     # ------------------------------------------------------------------ views
     def local_observation(self, obs: dict, agent_index: int) -> dict[str, Any]:
         """Agent `agent_index`'s own view of an `rgb` or `rgb+depth` observation.
@@ -232,7 +249,10 @@ class MultiArmTableEnv(BaseEnv):
         of the same camera. Nothing of other agents.
         """
         self._check_agent_index(agent_index)
-        sensors = obs.get("sensor_data", {})
+        if "sensor_data" not in obs:
+            raise ValueError("observation has no sensor data: its step did not render (skip_sensor_data_once), "
+                             "or the env's obs_mode is not 'rgb'")
+        sensors = obs["sensor_data"]
         camera = agent_camera(agent_index)
         if camera not in sensors or "rgb" not in sensors[camera]:
             raise ValueError(f"observation has no RGB for {camera}; create the env with obs_mode='rgb'")

@@ -13,10 +13,12 @@ episodes' contacts), diffusion noise comes from one generator per agent seeded b
 and each worker runs one thread, so results depend only on the seeds, not on the worker count
 or on which episodes a worker ran before. Each
 worker builds its team first and renders depth only for a team that reads geometry keys. It
-renders only the agents' head cameras, all a policy reads; an episode that makes a video runs on
-a second env, built when first needed, that adds the global camera to the video's tiles. The
-global camera changes neither the physics nor the agents' images, so both envs give the same
-episode.
+renders only the agents' head cameras, all a policy reads, and only at the steps a policy reads:
+those that enter the window of a re-plan (`Team.reads_next_observation`; with history L and
+re-plans every n steps, L of every n), the others are stepped without sensor data. An episode
+that makes a video renders every step, on a second env, built when first needed, that adds the
+global camera to the video's tiles. Neither the global camera nor the skipped renders change the
+physics or the agents' images, so every setting gives the same episode.
 """
 
 from __future__ import annotations
@@ -53,6 +55,9 @@ class RolloutSettings:
     """Override the task's max_episode_steps (e.g. for quick smoke runs)."""
     video_dir: Path | None = None
     video_seeds: tuple[int, ...] = ()
+    render_every_step: bool = False
+    """Render the cameras at every step, also those no policy reads (the same episodes, slower:
+    `clsdp bench rollout` compares the two)."""
 
     def __post_init__(self) -> None:
         """Refuse a bad camera size or render profile here, before any worker builds an env."""
@@ -137,8 +142,13 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
     frames = [tile_cameras(obs, cameras)] if record else []
     first_steps: dict[str, int] = {}
     success, steps = False, 0
+    observed = True
     while steps < limit:
-        obs, _, _, _, info = env.step(team.act(env, obs, generators))
+        action = team.act(env, obs if observed else None, generators)
+        observed = record or settings.render_every_step or team.reads_next_observation()
+        if not observed:
+            env.unwrapped.skip_sensor_data_once()
+        obs, _, _, _, info = env.step(action)
         steps += 1
         success = bool(info["success"][0])
         if record:

@@ -131,8 +131,14 @@ class Team(ABC):
     def reset(self) -> None: ...
 
     @abstractmethod
-    def act(self, env: Any, obs: dict, generators: list[torch.Generator]) -> dict[str, np.ndarray]:
-        """The env's observation -> {panda-i: (8,) action}; generators: one per agent."""
+    def act(self, env: Any, obs: dict | None, generators: list[torch.Generator]) -> dict[str, np.ndarray]:
+        """The env's observation -> {panda-i: (8,) action}; generators: one per agent. `obs` None: a
+        step no policy reads (`reads_next_observation()` was False), whose cameras need no rendering."""
+
+    def reads_next_observation(self) -> bool:
+        """Whether a policy reads the observation of the next `act` call (see
+        `ChunkedPolicy.reads_next_observation`); when none does, the env need not render it."""
+        return any(self.policy_of(i).reads_next_observation for i in range(self.num_agents))
 
     @abstractmethod
     def parameter_count(self) -> int:
@@ -181,9 +187,9 @@ class DecentralizedTeam(Team):
         return {k: view[k] for k in keys if k in view}
 
     @torch.no_grad()
-    def act(self, env: Any, obs: dict, generators: list[torch.Generator]) -> dict[str, np.ndarray]:
+    def act(self, env: Any, obs: dict | None, generators: list[torch.Generator]) -> dict[str, np.ndarray]:
         return {
-            agent_uid(i): policy.select_action(self.local_view(env, obs, i), generators[i])[0].numpy()
+            agent_uid(i): policy.select_action(None if obs is None else self.local_view(env, obs, i), generators[i])[0].numpy()
             for i, policy in enumerate(self.policies)
         }
 
@@ -222,8 +228,9 @@ class CentralizedTeam(Team):
         return joint_view(env, obs, self.num_agents, self.policy.observation_keys, self.policy.dims.image_size)
 
     @torch.no_grad()
-    def act(self, env: Any, obs: dict, generators: list[torch.Generator]) -> dict[str, np.ndarray]:
-        joint = self.policy.select_action(self.joint_view(env, obs), generators[0])[0].numpy()  # (N * 8,)
+    def act(self, env: Any, obs: dict | None, generators: list[torch.Generator]) -> dict[str, np.ndarray]:
+        view = None if obs is None else self.joint_view(env, obs)
+        joint = self.policy.select_action(view, generators[0])[0].numpy()  # (N * 8,)
         return {agent_uid(i): joint[i * ACTION_DIM : (i + 1) * ACTION_DIM] for i in range(self.num_agents)}
 
     def parameter_count(self) -> int:
@@ -251,7 +258,9 @@ class AllViewsTeam(Team):
             policy.reset()
 
     @torch.no_grad()
-    def act(self, env: Any, obs: dict, generators: list[torch.Generator]) -> dict[str, np.ndarray]:
+    def act(self, env: Any, obs: dict | None, generators: list[torch.Generator]) -> dict[str, np.ndarray]:
+        if obs is None:
+            return {agent_uid(i): policy.select_action(None, generators[i])[0].numpy() for i, policy in enumerate(self.policies)}
         views: dict[tuple, dict] = {}  # one joint view per distinct (keys, image size), shared by its policies
         actions = {}
         for i, policy in enumerate(self.policies):

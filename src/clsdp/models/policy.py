@@ -32,7 +32,7 @@ class ChunkedPolicy(ABC):
 
     def __init__(self, dims: TaskDims) -> None:
         self.dims = dims
-        self._obs: deque[dict] = deque(maxlen=dims.history)
+        self._obs: deque[dict | None] = deque(maxlen=dims.history)
         self._actions: deque[torch.Tensor] = deque()
 
     def reset(self) -> None:
@@ -42,17 +42,30 @@ class ChunkedPolicy(ABC):
 
     def observation_window(self) -> dict:
         """The queued steps stacked: tensors (B, ...) -> (B, L, ...); the instruction of the last step."""
+        if any(o is None for o in self._obs):
+            raise ValueError("the observation window holds steps handed over without an observation")
         window = {k: torch.stack([o[k] for o in self._obs], dim=1) for k in self.observation_keys if k != INSTRUCTION}
         if INSTRUCTION in self.observation_keys:
             window[INSTRUCTION] = self._obs[-1][INSTRUCTION]
         return window
 
-    def select_action(self, obs: dict, generator: torch.Generator | None = None) -> torch.Tensor:
+    @property
+    def reads_next_observation(self) -> bool:
+        """Whether the observation of the next `select_action` call enters a window: it does when the
+        next re-plan is at most `history` calls away, i.e. fewer than `history` actions are queued."""
+        return len(self._actions) < self.dims.history
+
+    def select_action(self, obs: dict | None, generator: torch.Generator | None = None) -> torch.Tensor:
         """One step: tensors (B, ...) for the tensor keys, list[str] (B) instruction -> action (B, d_a).
 
-        At an episode start the first observation fills the whole history (as in lerobot).
+        At an episode start the first observation fills the whole history (as in lerobot). `obs`
+        None is a step the policy never reads (`reads_next_observation` was False, e.g. the env did
+        not render it): only the queued action is popped; None where it would be read is refused.
         """
-        step = {k: obs[k] for k in self.observation_keys}
+        if obs is None and self.reads_next_observation:
+            raise ValueError(f"no observation handed over, but this step enters the window of the re-plan "
+                             f"{len(self._actions) + 1} call(s) away (history {self.dims.history})")
+        step = None if obs is None else {k: obs[k] for k in self.observation_keys}
         self._obs.append(step)
         while len(self._obs) < self.dims.history:
             self._obs.appendleft(step)
