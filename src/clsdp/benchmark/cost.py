@@ -50,9 +50,10 @@ The evaluation's cost per executed agent-step comes from the six-task benchmark'
 (docs/results/benchmark_cpu/timeline.txt, 2026-12-15 to 12-19, 2 workers, 2-agent tasks): each
 evaluation's seconds over its results file's summed episode lengths x agents. They range from
 0.0096 (DP3 XYZ on LiftBarrier) to 0.0205 s (LargeDP on PlaceFood); the median is 0.0139 s.
-Those evaluations rendered the global camera too; evaluation no longer does (`clsdp bench env`:
-an env step with the agents' cameras only is 1.43x faster on LiftBarrier, 1.30x on TakePhoto),
-so the constant overstates the later ones further.
+Those evaluations rendered the global camera too, and every step's cameras; evaluation no longer
+does either (`clsdp bench env`: an env step with the agents' cameras only is 1.43x faster on
+LiftBarrier, 1.30x on TakePhoto; `clsdp bench rollout`: rendering only the steps a policy reads
+makes TakePhoto's evaluation steps 1.5x faster), so the constant overstates the later ones further.
 
 The depth re-render and the other methods' training steps are scaled from those constants by
 ratios of runs made side by side on the same CPU:
