@@ -53,7 +53,7 @@ evaluation's seconds over its results file's summed episode lengths x agents. Th
 Those evaluations rendered the global camera too, and every step's cameras; evaluation no longer
 does either (`clsdp bench env`: an env step with the agents' cameras only is 1.43x faster on
 LiftBarrier, 1.30x on TakePhoto; `clsdp bench rollout`: rendering only the steps a policy reads
-makes TakePhoto's evaluation steps 1.5x faster), so the constant overstates the later ones further.
+makes evaluation steps faster, docs/results/bench_rollout/), so the constant overstates the later ones further.
 
 The depth re-render and the other methods' training steps are scaled from those constants by
 ratios of runs made side by side on the same CPU:
