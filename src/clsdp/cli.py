@@ -68,6 +68,8 @@ COMMANDS: dict[str, Command] = {
                            "Expert demos per minute (rendered and recorded) per worker count, with or without the global camera."),
     "bench step-costs": Command("clsdp.bench.commands:step_costs_command",
                                 "Each method's training step over its baseline's, side by side (benchmarks/step_costs.json)."),
+    "bench ddp": Command("clsdp.bench.commands:ddp_command",
+                         "A lone training's step: one process of W threads vs W DDP processes of one thread."),
     "bench data": Command("clsdp.bench.commands:data_command",
                           "Training batches from a real store, images lazy vs in RAM, side by side."),
     "benchmark": Command("clsdp.benchmark.commands:benchmark_command",

@@ -1,4 +1,4 @@
-"""`clsdp bench env | rollout | train | latency | demos | step-costs | data`: thin tyro layers over the benchmark functions."""
+"""`clsdp bench env | rollout | train | latency | demos | step-costs | ddp | data`: thin tyro layers over the benchmark functions."""
 
 from __future__ import annotations
 
@@ -185,6 +185,30 @@ def step_costs_command(argv: list[str]) -> None:
     Console().print(table)
     if args.out is not None:
         print(f"wrote {args.out}")
+
+
+def ddp_command(argv: list[str]) -> None:
+    """A lone training's step: one process of W threads vs W gloo processes (DDP) of one thread, side by side."""
+    from clsdp.bench.ddp import DDPBenchArgs, bench_ddp
+
+    args = tyro.cli(DDPBenchArgs, args=argv, prog="clsdp bench ddp")
+    try:
+        measurement = bench_ddp(args)
+    except ValueError as error:
+        raise SystemExit(f"clsdp bench ddp: {error}") from None
+    result, text = _recorded(measurement, args)
+    if args.json:
+        print(text)
+        return
+    table = Table(title=f"{result['method']}, {result['num_agents']} agents, {args.preset} preset: one training step, "
+                        f"global batch {result['global_batch_size']}, median of {args.rounds} rounds")
+    table.add_column("setting")
+    table.add_column("s / step", justify="right")
+    for setting, seconds in result["median_step_s"].items():
+        table.add_row(result["settings"][setting], f"{seconds:.3f}")
+    table.add_row("speed-up (one process / DDP)", f"{result['speedup_ddp']:.2f}x")
+    Console().print(table)
+    print(json.dumps(result))
 
 
 @dataclass

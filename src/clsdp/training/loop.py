@@ -115,7 +115,7 @@ class _Logger:
             self.jsonl.close()
 
 
-def _train_step(acc: Accelerator, ddp_model: nn.Module, batch: dict, loss_kwargs: dict[str, Any], opt: Any,
+def train_step(acc: Accelerator, ddp_model: nn.Module, batch: dict, loss_kwargs: dict[str, Any], opt: Any,
                 sched: Any, cfg: TrainConfig) -> tuple[torch.Tensor, dict[str, float]]:
     """One optimizer step on `batch` (gradients all-reduced under DDP); returns (loss, metrics)."""
     loss, metrics = ddp_model(batch, **loss_kwargs)
@@ -210,7 +210,7 @@ def train(stage: Stage, dataset: Dataset, run_dir: Path, config: ExperimentConfi
     ddp_model.train()
     while step < total:
         lr = sched.get_last_lr()[0]
-        loss, metrics = _train_step(acc, ddp_model, next(batches), stage.loss_kwargs(step, total), opt, sched, cfg)
+        loss, metrics = train_step(acc, ddp_model, next(batches), stage.loss_kwargs(step, total), opt, sched, cfg)
         step += 1
         ema.update(model, step)
         bar.update(1)
