@@ -1,5 +1,5 @@
 """`clsdp bench ddp` at a tiny size: both settings timed on the same global batch, the DDP group really
-formed, the speed-up the ratio of the medians, clear refusals."""
+formed, the speed-up the ratio of the medians, clear refusals, and the README's rows are the committed files."""
 
 import json
 from pathlib import Path
@@ -11,6 +11,8 @@ from clsdp.bench.commands import ddp_command
 from clsdp.bench.ddp import DDPBenchArgs, bench_ddp
 from clsdp.config import ExperimentConfig
 from clsdp.provenance import git_commit
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_bench_ddp_times_one_process_and_a_real_gloo_group(
@@ -36,3 +38,10 @@ def test_a_group_that_cannot_split_the_batch_is_refused(tiny_cfg: ExperimentConf
         bench_ddp(DDPBenchArgs(method="dp", workers=3), config=tiny_cfg)
     with pytest.raises(SystemExit, match="clsdp bench ddp: workers=1"):
         ddp_command(["--workers", "1"])
+@pytest.mark.parametrize("method", ["dp", "large_dp"])
+def test_readme_ddp_row_is_the_committed_measurement(method: str) -> None:
+    result = json.loads((REPO / "docs" / "results" / "bench_ddp" / f"{method}_4_agents.json").read_text())
+    seconds = result["median_step_s"]
+    row = (f"| {method}, {result['num_agents']} agents | {seconds['one process']:.3f} | {seconds['DDP']:.3f} | "
+           f"{result['speedup_ddp']:.2f}x |")
+    assert row in (REPO / "README.md").read_text(), f"README's DDP row for {method} should read: {row}"
