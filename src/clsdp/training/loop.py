@@ -116,7 +116,7 @@ class _Logger:
 
 
 def train_step(acc: Accelerator, ddp_model: nn.Module, batch: dict, loss_kwargs: dict[str, Any], opt: Any,
-                sched: Any, cfg: TrainConfig) -> tuple[torch.Tensor, dict[str, float]]:
+               sched: Any, cfg: TrainConfig) -> tuple[torch.Tensor, dict[str, float]]:
     """One optimizer step on `batch` (gradients all-reduced under DDP); returns (loss, metrics)."""
     loss, metrics = ddp_model(batch, **loss_kwargs)
     acc.backward(loss)
