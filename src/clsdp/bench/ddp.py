@@ -9,7 +9,7 @@ EMA update, on the method's synthetic windows at the preset's global batch size;
 spawned process group, and the two alternate `rounds` times so that machine noise falls on both.
 A round's figure is the median wall time of its timed steps (every process waits for the others
 before and after a step); the speed-up is the ratio of the two medians over the rounds. Data
-loading is left out (it splits over the processes too, so DDP gains a little more in a real run).
+loading is left out: in a real run it would split over the DDP processes too (not measured here).
 """
 
 from __future__ import annotations
@@ -31,6 +31,9 @@ from clsdp.methods import STEP_COST_BASELINES, MethodName, configure, get_method
 from clsdp.training.data import open_training_data
 from clsdp.training.ema import EMA
 from clsdp.training.loop import make_accelerator, train_step
+
+SETTINGS = ("one process", "DDP")
+"""The two ways of using the cores, in the order each round times them."""
 
 
 @dataclass
@@ -116,8 +119,6 @@ def _median_step(world: int, threads: int, args: DDPBenchArgs, base: ExperimentC
     return seconds
 
 
-SETTINGS = ("one process", "DDP")
-
 
 def bench_ddp(args: DDPBenchArgs, config: ExperimentConfig | None = None) -> dict[str, Any]:
     """{method, num_agents, global batch, median_step_s: {setting: s}, per-round seconds, speedup_ddp};
@@ -131,8 +132,8 @@ def bench_ddp(args: DDPBenchArgs, config: ExperimentConfig | None = None) -> dic
         raise ValueError(f"the preset's batch of {batch_size} does not split over {args.workers} processes")
     rounds: dict[str, list[float]] = {setting: [] for setting in SETTINGS}
     for _ in range(args.rounds):
-        rounds["one process"].append(_median_step(1, args.workers, args, base))
-        rounds["DDP"].append(_median_step(args.workers, 1, args, base))
+        for setting, world, threads in zip(SETTINGS, (1, args.workers), (args.workers, 1), strict=True):
+            rounds[setting].append(_median_step(world, threads, args, base))
     medians = {setting: statistics.median(v) for setting, v in rounds.items()}
     return {
         "method": spec.name, "num_agents": args.num_agents, "preset": args.preset,
