@@ -15,6 +15,7 @@ from typing import Any
 
 PROGRAM = "clsdp"
 """The command-line program, as recorded command lines spell it."""
+CPUINFO = Path("/proc/cpuinfo")
 
 
 def git_commit() -> str:
@@ -51,4 +52,16 @@ def run_provenance(args: Any) -> dict[str, Any]:
 def measurement_provenance(args: Any) -> dict[str, Any]:
     """A benchmark measurement's provenance: the run's, plus the day and the machine it was measured on."""
     return {**run_provenance(args), "date": datetime.date.today().isoformat(),
-            "cpu": platform.processor() or platform.machine()}
+            "cpu": cpu_model()}
+
+
+def cpu_model(cpuinfo: Path = CPUINFO) -> str:
+    """The CPU's model name from /proc/cpuinfo, else platform's processor or machine name."""
+    try:
+        for line in cpuinfo.read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name" and value.strip():
+                return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown CPU"

@@ -9,6 +9,7 @@ the redo also shows that another cell is left alone (about 3.5 minutes).
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -42,6 +43,8 @@ def _run_skip_and_redo(root: Path, methods: list[str]) -> None:
 
     benchmark_command(argv)
     assert timeline.starts() == [f"{TASK}/demos", f"{TASK}/dataset"] + sum((_cell_steps(m) for m in methods), [])
+    run_line = next(e.what for e in timeline.events() if e.event == "run")
+    assert re.search(r"\(commit \w+; .+, \d+ CPUs, reference \d+\.\d{3}s\)$", run_line), run_line
     for method in methods:
         results = json.loads(paths.results_file(TASK, method).read_text())
         assert [e["seed"] for e in results["episodes"]] == [1_000_000]

@@ -22,7 +22,6 @@ Definitions (also printed with the table):
 
 from __future__ import annotations
 
-import platform
 import statistics
 import time
 from dataclasses import dataclass
@@ -47,6 +46,7 @@ from clsdp.methods.spec import DataView
 from clsdp.models.parameters import total_parameters
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.normalizer import Normalizer
+from clsdp.provenance import cpu_model
 from clsdp.training.synthetic import SyntheticWindows
 
 DEFAULT_METHODS: tuple[str, ...] = (DEFAULT_METHOD, next(name for name, spec in METHODS.items() if spec.centralized))
@@ -150,7 +150,7 @@ def run_latency(
     ratios = {m: by[(m, hi)]["per_agent_ms"] / by[(m, lo)]["per_agent_ms"] for m in methods}
     return {
         "preset": base.preset, "sampler": sampler, "steps": steps, "repeats": repeats, "device": "cpu",
-        "cpu": platform.processor() or platform.machine(), "torch_threads": torch.get_num_threads(),
+        "cpu": cpu_model(), "torch_threads": torch.get_num_threads(),
         "definitions": DEFINITIONS, "rows": rows, f"per_agent_ratio_N{hi}_over_N{lo}": ratios,
     }
 

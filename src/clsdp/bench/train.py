@@ -8,7 +8,6 @@ single agent (prior sample + reverse diffusion) with DDPM over all K steps and w
 
 from __future__ import annotations
 
-import platform
 from functools import partial
 from typing import Any
 
@@ -18,6 +17,7 @@ from torch.utils.data import DataLoader
 from clsdp.bench.timing import median_seconds
 from clsdp.config import PRESETS
 from clsdp.methods import DEFAULT_METHOD, configure, get_method
+from clsdp.provenance import cpu_model
 from clsdp.training.synthetic import SyntheticAgentDataset
 
 
@@ -65,7 +65,7 @@ def run_bench(
         "preset": preset,
         "prior_encoder_name": cfg.prior_encoder_name,
         "device": "cpu",
-        "cpu": platform.processor() or platform.machine(),
+        "cpu": cpu_model(),
         "torch_threads": torch.get_num_threads(),
         "batch_size": batch_size,
         "image_size": cfg.dims.image_size,

@@ -5,7 +5,8 @@ A committed config (`benchmarks/<name>.json`, read by `config.py` into `Benchmar
 only when a method trains on geometry -> dataset -> each method's training stages -> evaluation;
 then the report), `checks.py` says whether each one's output is complete, and `plan.py` which are
 still needed; `runner.py` runs the steps still to do as `clsdp` subprocesses, per-agent trainings side by
-side, and appends every start and end to the timeline (`timeline.py`); `cost.py` estimates each
+side, and appends every start and end to the timeline (`timeline.py`; each run's machine from
+`machine.py`); `cost.py` estimates each
 step's hours from a calibrated per-step model, and `summary.py` prints the plan (`--plan`).
 
     from clsdp.benchmark import BenchmarkPaths, load_config, make_plan, run_benchmark

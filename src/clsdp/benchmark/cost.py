@@ -70,7 +70,9 @@ ratios of runs made side by side on the same CPU:
                `stage2_step`); in the same rounds, the frozen prior on one frame and one shifted
                view over w/o CLS's step (it scales `stage2_step` into `shifted_prior_frame_view`)
 
-What the model does not know: other camera or image sizes, other machines, a different success
+What the model does not know: other camera or image sizes, other machines (the timeline's `run`
+lines record each machine's reference seconds since 2026-12-24, `machine.py`, so that a later
+calibration can scale by them; the constants above predate them), a different success
 rate, reading the real store (zarr images, 512-point clouds) rather than synthetic batches, and
 evaluations of the geometry methods, whose env renders depth too (costed as rgb ones). The
 `--plan` output puts measured hours next to these estimates.

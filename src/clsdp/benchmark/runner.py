@@ -33,6 +33,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn
 
 from clsdp.benchmark.checks import check_report, check_training, expected_report, final_step, report_command
 from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe
+from clsdp.benchmark.machine import describe_machine
 from clsdp.benchmark.plan import Plan, Status, make_plan
 from clsdp.benchmark.steps import BenchmarkPaths, Step, geometry_methods
 from clsdp.benchmark.timeline import Timeline
@@ -289,7 +290,7 @@ class Runner:
         columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                    TimeElapsedColumn())
         with _lock(self.paths), _sigterm_as_interrupt(), Progress(*columns, console=self.console) as progress:
-            self.timeline.append("run", f"{self.invocation} (commit {git_commit()[:12]})")
+            self.timeline.append("run", f"{self.invocation} (commit {git_commit()[:12]}; {describe_machine()})")
             overall = progress.add_task(f"benchmark {self.config.name}", total=len(todo))
             for step in todo:
                 if self._run_step(step, self.plan.status[step.id], progress):

@@ -1,13 +1,14 @@
 """The benchmark's timeline: one appended line per event, the record of how long each step took.
 
-    2026-12-20T10:00:00Z run clsdp benchmark --config cpu (commit 1a2b3c)
+    2026-12-20T10:00:00Z run clsdp benchmark --config cpu (commit 1a2b3c; AMD EPYC, 2 CPUs, reference 0.251s)
     2026-12-20T10:00:01Z start LiftBarrier/demos
     2026-12-20T10:05:43Z done LiftBarrier/demos 342.1s
     2026-12-20T10:05:43Z start LiftBarrier/dataset
     2026-12-20T10:06:00Z interrupted LiftBarrier/dataset 17.0s
 
 An attempt ends `done`, `failed` or `interrupted` (Ctrl-C or SIGTERM; a SIGKILL leaves a `start`
-without an end, which is not counted). The measured time of a step is the sum of its ended
+without an end, which is not counted). A `run` line names the machine (`machine.py`); lines written
+before 2026-12-24 name only the commit. The measured time of a step is the sum of its ended
 attempts, so a resumed training counts every stretch it ran. The file lives in the results folder,
 beside the results it timed, and is committed with them.
 """
