@@ -16,6 +16,7 @@ a store built with `clsdp data build --geometry` has them. Depth and K follow th
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Collection
 from pathlib import Path
 from typing import Literal
@@ -231,6 +232,14 @@ class WindowedAgentDataset(_WindowedStoreDataset):
         datasets); `observation_keys` names the geometry keys to add (None: none)."""
         super().__init__(path, [agent_index], history, horizon, image_size, split, cache_images, observation_keys)
         self.agent_index = agent_index
+
+    def frames_fingerprint(self) -> str:
+        """Names the frames `current_frame` reads: the store's fingerprint (its demos), the camera and
+        stored image sizes, the agent, the image size read and a hash of this split's sample steps."""
+        steps = hashlib.sha256(np.ascontiguousarray(self.steps, dtype=np.int64).tobytes()).hexdigest()[:16]
+        camera = "x".join(map(str, self.store.meta.source_image_hw))
+        return (f"{self.store.fingerprint}/camera{camera}/stored{self.store.meta.image_size}px/"
+                f"agent{self.agent_index}/{self.image_size}px/steps-{steps}")
 
     def current_frame(self, index: int) -> tuple[torch.Tensor, str]:
         """Sample `index`'s current image (3, h, w) in [0, 1] and its instruction (no other reads)."""

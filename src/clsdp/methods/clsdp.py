@@ -11,6 +11,7 @@ only the agent's own camera, joints and the shared instruction.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from typing import Any
 
 import torch
@@ -70,10 +71,12 @@ class CLSDP(PerAgentExpertMethod):
             raise ValueError("the contextualizer's latent dim / history differ from the action-expert config")
         return self.build_agent(cfg, normalizer, previous.prior)
 
-    def prepare_data(self, stage: str, dataset: Dataset, model: nn.Module) -> Dataset:
-        """Stage 2 on recorded episodes: the frozen prior's output, computed once per frame."""
+    def prepare_data(self, stage: str, dataset: Dataset, model: nn.Module, work_dir: Path | None = None) -> Dataset:
+        """Stage 2 on recorded episodes: the frozen prior's output, computed once per frame (and kept in
+        `work_dir` for a resumed training)."""
         if stage == POLICY_STAGE and hasattr(dataset, "current_frame"):  # synthetic data has no frames
-            return PriorCachedDataset(dataset, model.prior, shift=model.expert.config.latent_image_shift)
+            return PriorCachedDataset(dataset, model.prior, shift=model.expert.config.latent_image_shift,
+                                      cache_dir=work_dir)
         return dataset
 
     def parameter_breakdown(self, cfg: ExperimentConfig) -> dict[str, Any]:

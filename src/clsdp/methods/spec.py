@@ -29,6 +29,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
+from pathlib import Path
 from typing import Any, ClassVar
 
 from torch import nn
@@ -145,8 +146,9 @@ class MethodSpec(ABC):
         """The model of `stage`. `previous` is the trained model of the stage before (when training a
         later stage); without it the model is the shape that stage's checkpoints load into."""
 
-    def prepare_data(self, stage: str, dataset: Dataset, model: nn.Module) -> Dataset:
-        """The training or validation windows as this stage's model reads them (default: unchanged)."""
+    def prepare_data(self, stage: str, dataset: Dataset, model: nn.Module, work_dir: Path | None = None) -> Dataset:
+        """The training or validation windows as this stage's model reads them (default: unchanged);
+        `work_dir` (the run's folder, when training) may keep what is derived from them across resumes."""
         return dataset
 
     def normalizer_dims(self, cfg: ExperimentConfig) -> dict[str, int]:

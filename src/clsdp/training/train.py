@@ -185,7 +185,7 @@ def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int
     seed_initialization(spec.train_config(cfg, job.stage).seed, agent)
     stage = build_stage(job.stage, cfg, data.normalizer, previous)
     stage = dataclasses.replace(stage, extra_config={**stage.extra_config, **data.provenance})
-    data = data.map(lambda ds: spec.prepare_data(job.stage, ds, stage.model))
+    data = data.map(lambda ds: spec.prepare_data(job.stage, ds, stage.model, run_dir))
     stage = _with_validation(stage, job, spec, cfg, data)
     summary = {"agent": "joint" if agent is None else agent, "method": cfg.method, "stage": job.stage,
                **train(stage, data.train, run_dir, cfg, job.resume, acc)}
