@@ -31,6 +31,11 @@ REPORT = """# CLS-DP evaluation report
 | method | params |
 |---|---|
 
+## CLS-DP (ours) against each method, seed by seed
+
+| task | method | p |
+|---|---|---|
+
 ## Progress: how far the policies got
 
 not quoted
@@ -62,6 +67,7 @@ def test_readme_section_quotes_the_tables_and_the_hours_and_is_idempotent(tmp_pa
     assert "old text" not in text and text.startswith("# title\n") and text.endswith("## after\n")
     assert "### Table II: success rate per task (%)" in text and "| CLS-DP (ours) | 96.0 |" in text
     assert "### Table III: parameter efficiency" in text and "not quoted" not in text
+    assert "### CLS-DP (ours) against each method, seed by seed" in text
     task = load_config("smoke").tasks[0].task
     assert f"| {task} | 1.00 |" in text  # demos + eval; the report step is not a task's
     assert f"| 12 (the task's is {task_spec(task).max_episode_steps}) |" in text  # the smoke recipe's horizon

@@ -1,8 +1,15 @@
-"""Wilson interval against published values; success rate, parameter efficiency and condition progress by hand."""
+"""Wilson interval against published values; success rate, the paired McNemar test, parameter efficiency and
+condition progress by hand."""
 
 import pytest
 
-from clsdp.evaluation.metrics import condition_progress, parameter_efficiency, success_rate, wilson_interval
+from clsdp.evaluation.metrics import (
+    condition_progress,
+    paired_outcome,
+    parameter_efficiency,
+    success_rate,
+    wilson_interval,
+)
 from clsdp.evaluation.results import Episode
 
 
@@ -51,6 +58,20 @@ def test_success_rate_counts_the_chosen_flag() -> None:
         success_rate([])
     with pytest.raises(ValueError):
         success_rate(episodes, key="length")  # type: ignore[arg-type]
+
+
+def test_paired_outcome_counts_discordant_seeds_and_tests_them_exactly() -> None:
+    # Seeds 0-9: the first solves 0-7, the second 6-9 (listed in another order): only first 6, only second 2, both 2.
+    first = [_episode(s, s < 8, False) for s in range(10)]
+    second = [_episode(s, s >= 6, False) for s in reversed(range(10))]
+    outcome = paired_outcome(first, second)
+    assert (outcome.only_first, outcome.only_second, outcome.both) == (6, 2, 2)
+    # Exact two-sided binomial test of 6 of 8 at 1/2: 2 * P(X >= 6) = 2 * (28 + 8 + 1) / 256.
+    assert outcome.p_value == pytest.approx(74 / 256)
+    assert paired_outcome(first, first).p_value == 1.0  # no discordant seed
+    assert paired_outcome(first, second, key="success_at_end").both == 0
+    with pytest.raises(ValueError, match=r"seeds \[9\] are not in the second"):
+        paired_outcome(first, second[1:])
 
 
 def test_parameter_efficiency_is_mean_percent_per_million() -> None:

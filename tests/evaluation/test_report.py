@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from clsdp.evaluation.commands import report_command as run
-from clsdp.evaluation.report import method_order
+from clsdp.evaluation.report import REFERENCE_METHOD, method_order
 from clsdp.evaluation.results import (
     SCHEMA,
     EvalResults,
@@ -16,6 +16,7 @@ from clsdp.evaluation.results import (
     load_results_files,
     save_results,
 )
+from clsdp.methods import METHODS
 from clsdp.seeds import EVAL_SEED_START, VAL_SEED_START
 
 OFFLINE = "offline-minilm-l6(frozen)+scratch-resnet18gn-w16(trained)"
@@ -100,6 +101,58 @@ def test_report_is_deterministic_and_has_the_right_cells(results_dir: Path, tmp_
     assert (cell["successes"], cell["episodes"]) == (5, 10)
     assert cell["wilson95_low"] == pytest.approx(23.66, abs=0.01)
     assert cell["wilson95_high"] == pytest.approx(76.34, abs=0.01)
+
+
+def test_paired_section_sets_clsdp_against_each_method_on_shared_seeds(results_dir: Path, tmp_path: Path) -> None:
+    _write(results_dir / "large_dp" / "LiftBarrier.json", _results("LiftBarrier", "large_dp", 6, 10))
+    other_seeds = _results("LiftBarrier", "wo_cls", 5, 10)
+    other_seeds["episodes"] = [dict(e, seed=e["seed"] + 100) for e in other_seeds["episodes"]]
+    _write(results_dir / "wo_cls" / "LiftBarrier.json", other_seeds)
+    out = tmp_path / "paired"
+    run(["--results", str(results_dir), "--out", str(out)])
+    md = out.with_name("paired.md").read_text()
+    section = md[md.index("seed by seed"):md.index("## Progress")]
+    # CLS-DP solves seeds 0-4, DP none: 5 only CLS-DP, p = 2 / 2**5; LargeDP solves 0-5: 0 against 1, p = 1.
+    assert "| LiftBarrier | DP | 50.0 | 0.0 | 5 | 0 | 0.062 | no significant difference |" in section
+    assert "| LiftBarrier | large_dp | 50.0 | 60.0 | 0 | 1 | 1 | no significant difference |" in section
+    assert "wo_cls" not in section  # other seeds: not paired
+    assert "Over 2 pairs: ahead in 0, behind in 0, no significant difference in 2." in section
+    assert md.index("## Table III") < md.index("## CLS-DP (ours) against each method") < md.index("## Progress")
+    paired = json.loads(out.with_name("paired.json").read_text())["paired"]
+    assert paired[0] == {"task": "LiftBarrier", "reference": "clsdp", "method_label": "DP", "reference_percent": 50.0,
+                         "method_percent": 0.0, "only_reference": 5, "only_method": 0, "both": 0,
+                         "p_value": pytest.approx(0.0625), "verdict": "no significant difference"}
+
+
+def test_paired_verdicts_need_p_below_the_threshold(tmp_path: Path) -> None:
+    root = tmp_path / "runs"
+    _write(root / "clsdp.json", _results("LiftBarrier", "clsdp", 0, 10))
+    _write(root / "dp.json", _results("LiftBarrier", "dp", 10, 10))
+    _write(root / "large_dp.json", _results("LiftBarrier", "large_dp", 0, 10))
+    out = tmp_path / "verdicts"
+    run(["--results", str(root), "--out", str(out)])
+    md = out.with_name("verdicts.md").read_text()
+    assert "| LiftBarrier | DP | 0.0 | 100.0 | 0 | 10 | 0.002 | behind |" in md
+    assert "Over 2 pairs: ahead in 0, behind in 1, no significant difference in 1." in md
+    flipped = tmp_path / "flipped"
+    _write(flipped / "clsdp.json", _results("LiftBarrier", "clsdp", 10, 10))
+    _write(flipped / "dp.json", _results("LiftBarrier", "dp", 0, 10))
+    run(["--results", str(flipped), "--out", str(out)])
+    assert "| 10 | 0 | 0.002 | ahead |" in out.with_name("verdicts.md").read_text()
+
+
+def test_exactly_one_method_is_the_reference() -> None:
+    assert [name for name, spec in METHODS.items() if spec.reference] == [REFERENCE_METHOD] == ["clsdp"]
+
+
+def test_no_paired_section_without_clsdp(tmp_path: Path) -> None:
+    root = tmp_path / "runs"
+    _write(root / "dp.json", _results("LiftBarrier", "dp", 3, 10))
+    _write(root / "large_dp.json", _results("LiftBarrier", "large_dp", 4, 10))
+    out = tmp_path / "none"
+    run(["--results", str(root), "--out", str(out)])
+    assert "seed by seed" not in out.with_name("none.md").read_text()
+    assert "paired" not in json.loads(out.with_name("none.json").read_text())
 
 
 def test_success_at_end_key(results_dir: Path, tmp_path: Path) -> None:

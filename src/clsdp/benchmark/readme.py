@@ -1,8 +1,8 @@
 """The README's benchmark results section, generated from a benchmark's committed report and timeline.
 
 `clsdp benchmark --config cpu --readme README.md` replaces the text between the two marker lines
-(`section_markers`) with the report's Table II (ours and RoboFactory's checks) and Table III, and
-the hours each task's steps took according to the timeline. Nothing in the section is typed by hand.
+(`section_markers`) with the report's Table II (ours and RoboFactory's checks), Table III, the
+paired comparison of CLS-DP with each method, and the hours each task's steps took according to the timeline. Nothing in the section is typed by hand.
 """
 
 from __future__ import annotations
@@ -14,8 +14,10 @@ from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe
 from clsdp.benchmark.steps import REPORT_STEP, BenchmarkPaths
 from clsdp.benchmark.timeline import Timeline
 from clsdp.envs.registry import task_spec
+from clsdp.evaluation.report import REFERENCE_METHOD
+from clsdp.methods import METHODS
 
-REPORT_SECTIONS = ("## Table II", "## Table III")
+REPORT_SECTIONS = ("## Table II", "## Table III", f"## {METHODS[REFERENCE_METHOD].label} against")
 """Headings (prefixes) of the report sections the README quotes."""
 
 
@@ -40,7 +42,7 @@ def task_hours(paths: BenchmarkPaths) -> dict[str, float]:
 
 
 def _report_sections(report_md: Path) -> list[str]:
-    """The report's Table II / III sections, headings one level down (they sit under a README heading)."""
+    """The report's REPORT_SECTIONS, headings one level down (they sit under a README heading)."""
     if not report_md.is_file():
         raise ReadmeError(f"{report_md}: no benchmark report yet; run the benchmark first")
     lines, keep = [], False

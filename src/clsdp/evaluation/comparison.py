@@ -25,10 +25,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from scipy.stats import binomtest
-
 from clsdp.atomic import atomic_write_outputs
-from clsdp.evaluation.metrics import ConditionProgress, condition_progress
+from clsdp.evaluation.metrics import ConditionProgress, condition_progress, paired_outcome
 from clsdp.evaluation.report import Cell, ReportError, success_cell
 from clsdp.evaluation.results import EvalResults, load_results_files
 
@@ -111,11 +109,8 @@ def _distinct_names(loaded: Sequence[tuple[Path, EvalResults]]) -> list[str]:
 
 
 def _pair(first: int, a: EvalResults, second: int, b: EvalResults) -> Pair:
-    solved_b = {e.seed: e.success_once for e in b.episodes}
-    outcomes = [(e.success_once, solved_b[e.seed]) for e in a.episodes]
-    only_a, only_b = outcomes.count((True, False)), outcomes.count((False, True))
-    p_value = binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else 1.0
-    return Pair(first, second, only_a, only_b, outcomes.count((True, True)), float(p_value))
+    outcome = paired_outcome(a.episodes, b.episodes)
+    return Pair(first, second, outcome.only_first, outcome.only_second, outcome.both, outcome.p_value)
 
 
 def build_comparison(loaded: Sequence[tuple[Path, EvalResults]], common_seeds: bool = False) -> Comparison:

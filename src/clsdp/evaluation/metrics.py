@@ -1,4 +1,5 @@
-"""Pure metrics of evaluation episodes: success rate, Wilson score interval, parameter efficiency.
+"""Pure metrics of evaluation episodes: success rate, Wilson score interval, paired McNemar test,
+parameter efficiency.
 
 Reads nothing and writes nothing; `clsdp.evaluation.report` builds the tables from these.
 """
@@ -11,7 +12,7 @@ from dataclasses import dataclass
 from statistics import fmean, median
 from typing import Literal
 
-from scipy.stats import norm
+from scipy.stats import binomtest, norm
 
 from clsdp.evaluation.results import Episode
 
@@ -52,6 +53,30 @@ def success_rate(episodes: Sequence[Episode], key: SuccessKey = "success_once") 
     if any(f is None for f in flags):
         raise ValueError(f"{key} was not recorded for these episodes (a version-1 results file)")
     return sum(flags) / len(episodes)
+
+
+@dataclass(frozen=True)
+class PairedOutcome:
+    """Two evaluations on the same seeds: the seeds only one of them solved, and the exact McNemar test."""
+
+    only_first: int
+    only_second: int
+    both: int
+    p_value: float
+    """Exact two-sided McNemar test: a binomial test of `only_first` among the discordant seeds."""
+
+
+def paired_outcome(first: Sequence[Episode], second: Sequence[Episode],
+                   key: SuccessKey = "success_once") -> PairedOutcome:
+    """Seed by seed over `first`'s episodes; raises ValueError when `second` lacks one of their seeds."""
+    solved_second = {e.seed: getattr(e, key) for e in second}
+    missing = sorted({e.seed for e in first} - solved_second.keys())
+    if missing:
+        raise ValueError(f"paired_outcome: seeds {missing[:5]} are not in the second evaluation")
+    outcomes = [(getattr(e, key), solved_second[e.seed]) for e in first]
+    only_first, only_second = outcomes.count((True, False)), outcomes.count((False, True))
+    p_value = binomtest(only_first, only_first + only_second).pvalue if only_first + only_second else 1.0
+    return PairedOutcome(only_first, only_second, outcomes.count((True, True)), float(p_value))
 
 
 @dataclass(frozen=True)

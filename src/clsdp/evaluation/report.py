@@ -5,7 +5,8 @@ method), and writes `<out>.md`, `<out>.json` (the same numbers) and `<out>.png` 
 and method with Wilson 95% error bars), each atomically. Where the files record them (version 2),
 the report adds Table II under RoboFactory's original success checks (what the paper's numbers
 use) and a progress table: per task and method, how often and how early each of the task's
-conditions held, so a 0% still says how far the policies got. Results on demo (training) seeds
+conditions held, so a 0% still says how far the policies got. Where CLS-DP has results, a paired
+section sets it against every other method on each task's shared seeds (exact McNemar test). Results on demo (training) seeds
 are a diagnostic and are refused. The markdown and JSON are a deterministic
 function of the input files, so re-running reproduces a committed table byte for byte.
 
@@ -27,8 +28,10 @@ from clsdp.atomic import atomic_write_outputs
 from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.metrics import (
     ConditionProgress,
+    PairedOutcome,
     SuccessKey,
     condition_progress,
+    paired_outcome,
     parameter_efficiency,
     success_rate,
     wilson_interval,
@@ -42,6 +45,10 @@ AGENT_GROUPS: dict[int, tuple[str, ...]] = {
     for n in dict.fromkeys(s.num_agents for s in TASK_SPECS.values())
 }
 """Agent count -> its tasks, in TASK_SPECS order: the column groups of both tables."""
+REFERENCE_METHOD = next(name for name, spec in METHODS.items() if spec.reference)
+"""The method the paired section sets against every other one: the paper's (`MethodSpec.reference`)."""
+SIGNIFICANCE = 0.05
+"""Two-sided p below which the paired section calls a team ahead or behind (per pair, uncorrected)."""
 MISSING = "–"
 
 
@@ -104,6 +111,26 @@ class EfficiencyRow:
 
 
 @dataclass(frozen=True)
+class PairedCell:
+    """The reference method against one other method on one task, seed by seed."""
+
+    task: str
+    label: str
+    """The other method's label."""
+    reference: Cell
+    other: Cell
+    outcome: PairedOutcome
+    """`only_first`: seeds only the reference method's team solved."""
+
+    @property
+    def verdict(self) -> str:
+        """"ahead" / "behind" (the reference method) where p < SIGNIFICANCE, else "no significant difference"."""
+        if self.outcome.p_value >= SIGNIFICANCE:
+            return "no significant difference"
+        return "ahead" if self.outcome.only_first > self.outcome.only_second else "behind"
+
+
+@dataclass(frozen=True)
 class Report:
     """Both tables and the results they come from."""
 
@@ -118,6 +145,8 @@ class Report:
     """(task, method label, conditions) for the files that record first steps."""
     attention: tuple[AttentionRow, ...] = ()
     """The contextualizer prior's text-vs-image attention (`clsdp analyze attention` files), when given."""
+    paired: tuple[PairedCell, ...] = ()
+    """REFERENCE_METHOD against each other method, per task where both have results on the same seeds."""
 
 
 @dataclass(frozen=True)
@@ -229,7 +258,25 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
                      for t in TASK_SPECS for m in method_order(by_method)
                      if t in by_method[m] and any(e.first_steps for e in by_method[m][t][1].episodes))
     return Report(key, tuple((str(p), r) for p, r in loaded), tuple(table_ii), tuple(table_iii), tuple(original),
-                  progress)
+                  progress, paired=_paired(by_method, key))
+
+
+def _paired(by_method: dict[str, dict[str, tuple[str, EvalResults]]], key: SuccessKey) -> tuple[PairedCell, ...]:
+    """REFERENCE_METHOD against every other method, task by task, where both ran the same seeds."""
+    reference = by_method.get(REFERENCE_METHOD, {})
+    cells = []
+    for task in (t for t in TASK_SPECS if t in reference):
+        ref_path, ref = reference[task]
+        seeds = sorted(e.seed for e in ref.episodes)
+        for method in method_order(by_method):
+            if method == REFERENCE_METHOD or task not in by_method[method]:
+                continue
+            path, other = by_method[method][task]
+            if sorted(e.seed for e in other.episodes) == seeds:
+                cells.append(PairedCell(task, other.method_label, success_cell(ref_path, ref, key),
+                                        success_cell(path, other, key),
+                                        paired_outcome(ref.episodes, other.episodes, key)))
+    return tuple(cells)
 
 
 def _method_row(method: str, label: str, entries: dict[str, tuple[str, EvalResults]], key: SuccessKey) -> MethodRow:
@@ -336,13 +383,36 @@ def _sources(report: Report) -> list[str]:
     return lines
 
 
+def _paired_section(cells: Sequence[PairedCell]) -> list[str]:
+    reference = METHODS[REFERENCE_METHOD].label
+    lines = [f"## {reference} against each method, seed by seed", "",
+             f"Per task, the evaluation seeds that only {reference}'s team solved and those only the other "
+             "method's solved (the report's success metric), and the exact McNemar test's two-sided p-value on "
+             f"them: ahead or behind where p < {SIGNIFICANCE}, per pair and uncorrected for the number of pairs. "
+             "One training per cell: a difference says which trained team did better on these seeds, not that "
+             "one method is better than the other across trainings.", "",
+             f"| task | method | {reference} % | method % | only {reference} | only method | p | {reference} is |",
+             "|---|---|---|---|---|---|---|---|"]
+    for c in cells:
+        lines.append(f"| {c.task} | {c.label} | {c.reference.percent:.1f} | {c.other.percent:.1f} | "
+                     f"{c.outcome.only_first} | {c.outcome.only_second} | {c.outcome.p_value:.2g} | {c.verdict} |")
+    verdicts = [c.verdict for c in cells]
+    lines += ["", f"Over {len(cells)} pairs: ahead in {verdicts.count('ahead')}, behind in "
+                  f"{verdicts.count('behind')}, no significant difference in "
+                  f"{verdicts.count('no significant difference')}."]
+    return lines
+
+
 def render_markdown(report: Report, command: str) -> str:
-    """The report as markdown: header, Table II (ours, RoboFactory's), Table III, progress, sources."""
+    """The report as markdown: header, Table II (ours, RoboFactory's), Table III, the paired section,
+    progress, sources."""
     parts = [_header(report, command), _table_ii(report.table_ii)]
     if report.table_ii_original:
         parts.append(_table_ii(report.table_ii_original, "## Table II, RoboFactory's original success checks (%)",
                                "The paper's numbers use these checks; ours above are stricter (docs/tasks.md)."))
     parts.append(_table_iii(report))
+    if report.paired:
+        parts.append(_paired_section(report.paired))
     if report.progress:
         parts.append(_progress(report))
     if report.attention:
@@ -399,6 +469,12 @@ def report_dict(report: Report, command: str) -> dict:
         data["attention"] = [{"file": r.file, "task": r.task, "method_label": r.method_label,
                               "text_mass": _r(r.text_mass), "image_mass": _r(r.image_mass), "delta": _r(r.delta),
                               "seeds": r.seeds, "instructions": r.instructions} for r in report.attention]
+    if report.paired:
+        data["paired"] = [{"task": c.task, "reference": REFERENCE_METHOD, "method_label": c.label,
+                           "reference_percent": _r(c.reference.percent), "method_percent": _r(c.other.percent),
+                           "only_reference": c.outcome.only_first, "only_method": c.outcome.only_second,
+                           "both": c.outcome.both, "p_value": c.outcome.p_value, "verdict": c.verdict}
+                          for c in report.paired]
     if report.progress:
         data["progress"] = [{"task": t, "method_label": label,
                              "conditions": [{"name": c.name, "reached": c.reached, "episodes": c.episodes,

@@ -38,6 +38,7 @@ CONTEXTUALIZER_STAGE = "contextualizer"
 class CLSDP(PerAgentExpertMethod):
     name = "clsdp"
     label = "CLS-DP (ours)"
+    reference = True
     stages = (CONTEXTUALIZER_STAGE, POLICY_STAGE)
     model_sections = ("contextualizer", "action_expert")
     paper_team_parameters = 232e6

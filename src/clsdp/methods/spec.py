@@ -7,6 +7,7 @@ spec and never branch on a method's name:
 * identity: `name` (CLI, checkpoints, results files), `label` (tables), `centralized` (one policy
   over the joint observation and action, under <run>/joint/, or one per agent under
   <run>/agent<i>/), `diagnostic` (reads privileged simulator state: never in a report),
+  `reference` (the paper's method, which the report sets against every other),
   `samples_by_diffusion` (takes a sampler and noise, or is deterministic);
 * `stages`: the stages it trains, in order; the last one is the deployed policy, and a stage
   after the first is built from the trained model of the stage before it;
@@ -101,6 +102,8 @@ class MethodSpec(ABC):
     centralized: ClassVar[bool] = False
     diagnostic: ClassVar[bool] = False
     """Reads privileged simulator state at run time: a diagnostic, refused by reports."""
+    reference: ClassVar[bool] = False
+    """The paper's method: the report's paired section sets it against every other method."""
     samples_by_diffusion: ClassVar[bool] = True
     """Its policy samples by reverse diffusion, so it takes a sampler, a number of reverse steps
     (`DeploySettings`) and initial noise; False for a deterministic policy, which refuses them."""
