@@ -23,6 +23,7 @@ from clsdp.config import PRESETS, apply_overrides, to_dict
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
 from clsdp.envs.registry import TASK_SPECS
+from clsdp.evaluation.commands import report_command
 from clsdp.evaluation.journal import EvalJournal, journal_path
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.methods import DEFAULT_METHOD, METHODS, configure
@@ -149,6 +150,11 @@ def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_pat
     assert (resumed.state, resumed.detail, resumed.left) == (TODO, "steps 2/4", 0.5)
     assert state["LiftBarrier/demos"].state == state["LiftBarrier/dataset"].state == TODO
     assert state["report"].state == TODO
+    # The report made by hand with `clsdp report` quotes the command the benchmark's report step records.
+    report_command(["--results", str(paths.results_dir), "--out", str(paths.report)])
+    assert make_plan(config, paths).status["report"].state == DONE
+    paths.report.with_suffix(".md").write_text("edited\n")
+    assert make_plan(config, paths).status["report"].state == TODO
 
     # One agent of the default method's last stage finished, the other not: only the other is to do.
     paths.results_file("LiftBarrier", default.name).unlink()

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,11 +32,11 @@ from clsdp.benchmark.steps import BenchmarkPaths, Step, geometry_methods
 from clsdp.config import CADENCE_FIELDS, ExperimentConfig, describe_differences, from_dict
 from clsdp.data.store import DatasetStore
 from clsdp.evaluation.journal import journal_path, resumable_episodes
-from clsdp.evaluation.report import ReportError, build_report, render_markdown, report_dict
+from clsdp.evaluation.report import ReportError, build_report, render_markdown, report_command_line, report_dict
 from clsdp.evaluation.results import ResultsFileError, load_results, load_results_files
 from clsdp.experts.demos import demo_path
 from clsdp.methods import MethodSpec
-from clsdp.provenance import PROGRAM, package_tree
+from clsdp.provenance import package_tree
 from clsdp.runs.checkpoints import CheckpointError, checkpoint_config, checkpoint_json
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
 
@@ -298,7 +297,7 @@ def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset:
 
 def report_command(paths: BenchmarkPaths) -> str:
     """The `clsdp report` command line the benchmark's report records (and reproduces it)."""
-    return shlex.join([PROGRAM, "report", "--results", str(paths.results_dir), "--out", str(paths.report)])
+    return report_command_line([paths.results_dir], paths.report)
 
 
 def expected_report(paths: BenchmarkPaths) -> dict[str, str] | None:

@@ -19,7 +19,7 @@ import tyro
 
 from clsdp.evaluation.comparison import ComparisonArgs, make_comparison
 from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
-from clsdp.evaluation.report import ReportArgs, ReportError, make_report
+from clsdp.evaluation.report import ReportArgs, ReportError, make_report, report_command_line
 from clsdp.evaluation.results import ResultsFileError
 from clsdp.evaluation.seed_study import SeedStudyArgs, make_seed_study
 from clsdp.provenance import PROGRAM
@@ -55,9 +55,7 @@ def _report_errors(prog: str) -> Iterator[None]:
 def report_command(argv: list[str]) -> None:
     """Table II / III (markdown, JSON, plot) from evaluation results files."""
     args = tyro.cli(ReportArgs, args=argv, prog="clsdp report")
-    attention = ["--attention", *map(str, args.attention)] if args.attention else []
-    command = shlex.join([PROGRAM, "report", "--results", *map(str, args.results),
-                          "--out", str(args.out), "--key", args.key, *attention])
+    command = report_command_line(args.results, args.out, args.key, args.attention)
     with _report_errors("clsdp report"):
         make_report(args.results, args.out, args.key, command, args.attention)
     print(f"wrote {args.out}.md, {args.out}.json, {args.out}.png")

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import shlex
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +39,7 @@ from clsdp.evaluation.metrics import (
 )
 from clsdp.evaluation.results import EvalResults, load_results_files
 from clsdp.methods import METHODS
+from clsdp.provenance import PROGRAM
 
 REPORT_SCHEMA = "clsdp.report/1"
 AGENT_GROUPS: dict[int, tuple[str, ...]] = {
@@ -506,6 +508,14 @@ def render_plot(report: Report) -> bytes:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=120, metadata={"Software": None})
     return buffer.getvalue()
+
+
+def report_command_line(results: Sequence[Path], out: Path, key: SuccessKey = "success_once",
+                        attention: Sequence[Path] = ()) -> str:
+    """The `clsdp report` command line a report records, every option spelled out, so the same report
+    made by hand or by the benchmark quotes the same command."""
+    return shlex.join([PROGRAM, "report", "--results", *map(str, results), "--out", str(out), "--key", key,
+                       *(["--attention", *map(str, attention)] if attention else [])])
 
 
 def make_report(paths: Sequence[Path], out: Path, key: SuccessKey = "success_once",
