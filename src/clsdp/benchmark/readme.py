@@ -2,7 +2,8 @@
 
 `clsdp benchmark --config cpu --readme README.md` replaces the text between the two marker lines
 (`section_markers`) with the report's Table II (ours and RoboFactory's checks), Table III, the
-paired comparison of CLS-DP with each method, and the hours each task's steps took according to the timeline. Nothing in the section is typed by hand.
+paired comparison of CLS-DP with each method, and the hours each task's steps took according to
+the timeline. Nothing in the section is typed by hand.
 """
 
 from __future__ import annotations

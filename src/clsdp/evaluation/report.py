@@ -260,23 +260,27 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
                      for t in TASK_SPECS for m in method_order(by_method)
                      if t in by_method[m] and any(e.first_steps for e in by_method[m][t][1].episodes))
     return Report(key, tuple((str(p), r) for p, r in loaded), tuple(table_ii), tuple(table_iii), tuple(original),
-                  progress, paired=_paired(by_method, key))
+                  progress, paired=_paired(by_method, table_ii, key))
 
 
-def _paired(by_method: dict[str, dict[str, tuple[str, EvalResults]]], key: SuccessKey) -> tuple[PairedCell, ...]:
-    """REFERENCE_METHOD against every other method, task by task, where both ran the same seeds."""
-    reference = by_method.get(REFERENCE_METHOD, {})
+def _paired(by_method: dict[str, dict[str, tuple[str, EvalResults]]], table_ii: Sequence[MethodRow],
+            key: SuccessKey) -> tuple[PairedCell, ...]:
+    """REFERENCE_METHOD against every other method (Table II's cells, in its order), task by task, where
+    both ran the same seeds."""
+    rows = {row.method: row for row in table_ii}
+    if REFERENCE_METHOD not in rows:
+        return ()
+    reference = rows[REFERENCE_METHOD]
     cells = []
-    for task in (t for t in TASK_SPECS if t in reference):
-        ref_path, ref = reference[task]
+    for task, ref_cell in reference.cells.items():
+        ref = by_method[REFERENCE_METHOD][task][1]
         seeds = sorted(e.seed for e in ref.episodes)
-        for method in method_order(by_method):
-            if method == REFERENCE_METHOD or task not in by_method[method]:
+        for row in table_ii:
+            if row is reference or task not in row.cells:
                 continue
-            path, other = by_method[method][task]
+            other = by_method[row.method][task][1]
             if sorted(e.seed for e in other.episodes) == seeds:
-                cells.append(PairedCell(task, other.method_label, success_cell(ref_path, ref, key),
-                                        success_cell(path, other, key),
+                cells.append(PairedCell(task, row.label, ref_cell, row.cells[task],
                                         paired_outcome(ref.episodes, other.episodes, key)))
     return tuple(cells)
 
