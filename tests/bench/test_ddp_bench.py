@@ -25,8 +25,9 @@ def test_bench_ddp_times_one_process_and_a_real_gloo_group(
     result = json.loads(out.read_text())
     seconds = result["median_step_s"]
     assert set(seconds) == {"one process", "DDP"} and all(s > 0 for s in seconds.values())
-    assert result["speedup_ddp"] == pytest.approx(seconds["one process"] / seconds["DDP"], rel=1e-3)
+    assert result["speedup_ddp"] == round(seconds["one process"] / seconds["DDP"], 3)
     assert result["global_batch_size"] == tiny_cfg.stage2.batch_size == 16
+    assert result["image_size"] == tiny_cfg.dims.image_size
     assert result["settings"]["DDP"] == "2 gloo processes x 1 torch thread, 8 samples each"
     assert result["commit"] == git_commit() and result["config"]["out"] == str(out)
 

@@ -119,10 +119,9 @@ def _median_step(world: int, threads: int, args: DDPBenchArgs, base: ExperimentC
     return seconds
 
 
-
 def bench_ddp(args: DDPBenchArgs, config: ExperimentConfig | None = None) -> dict[str, Any]:
-    """{method, num_agents, global batch, median_step_s: {setting: s}, per-round seconds, speedup_ddp};
-    `config` replaces the preset's (tests use a tiny one)."""
+    """{method, num_agents, image_size, global batch, median_step_s: {setting: s}, per-round seconds,
+    speedup_ddp (the ratio of the medians as written)}; `config` replaces the preset's (tests use a tiny one)."""
     if args.workers < 2:
         raise ValueError(f"workers={args.workers}: DDP needs at least 2 processes")
     spec = get_method(args.method)
@@ -134,14 +133,14 @@ def bench_ddp(args: DDPBenchArgs, config: ExperimentConfig | None = None) -> dic
     for _ in range(args.rounds):
         for setting, world, threads in zip(SETTINGS, (1, args.workers), (args.workers, 1), strict=True):
             rounds[setting].append(_median_step(world, threads, args, base))
-    medians = {setting: statistics.median(v) for setting, v in rounds.items()}
+    medians = {setting: round(statistics.median(v), 4) for setting, v in rounds.items()}
     return {
         "method": spec.name, "num_agents": args.num_agents, "preset": args.preset,
-        "image_size": args.image_size, "workers": args.workers, "global_batch_size": batch_size,
+        "image_size": args.image_size or base.dims.image_size, "workers": args.workers, "global_batch_size": batch_size,
         "settings": {"one process": f"1 process x {args.workers} torch threads",
                      "DDP": f"{args.workers} gloo processes x 1 torch thread, {batch_size // args.workers} samples each"},
         "steps": args.steps, "rounds": args.rounds,
         "seconds_per_step_by_round": {s: [round(x, 4) for x in v] for s, v in rounds.items()},
-        "median_step_s": {s: round(m, 4) for s, m in medians.items()},
+        "median_step_s": medians,
         "speedup_ddp": round(medians["one process"] / medians["DDP"], 3),
     }
