@@ -1,10 +1,11 @@
-"""Wilson interval against published values; success rate, the paired McNemar test, parameter efficiency and
-condition progress by hand."""
+"""Wilson interval against published values; success rate, the paired McNemar test, Holm's adjustment, parameter efficiency
+and condition progress by hand."""
 
 import pytest
 
 from clsdp.evaluation.metrics import (
     condition_progress,
+    holm_adjusted,
     paired_outcome,
     parameter_efficiency,
     success_rate,
@@ -93,3 +94,10 @@ def test_condition_progress_counts_episodes_median_first_step_and_those_met_at_r
     held, success = condition_progress(episodes)  # the most often met first
     assert (held.name, held.reached, held.episodes, held.median_first_step, held.from_first_step) == ("held", 3, 4, 1.0, 2)
     assert (success.name, success.reached, success.median_first_step, success.from_first_step) == ("success", 1, 40.0, 0)
+
+
+def test_holm_adjusted_steps_down_and_stays_monotone() -> None:
+    # Sorted: 0.005 x 4, 0.01 x 3, 0.03 x 2, 0.04 x 1 -> 0.02, 0.03, 0.06, max(0.06, 0.04).
+    assert holm_adjusted([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert holm_adjusted([0.5, 0.6]) == [1.0, 1.0]  # capped at 1
+    assert holm_adjusted([0.2]) == [0.2] and holm_adjusted([]) == []

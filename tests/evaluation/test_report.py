@@ -113,15 +113,18 @@ def test_paired_section_sets_clsdp_against_each_method_on_shared_seeds(results_d
     md = out.with_name("paired.md").read_text()
     section = md[md.index("seed by seed"):md.index("## Progress")]
     # CLS-DP solves seeds 0-4, DP none: 5 only CLS-DP, p = 2 / 2**5; LargeDP solves 0-5: 0 against 1, p = 1.
-    assert "| LiftBarrier | DP | 50.0 | 0.0 | 5 | 0 | 0.062 | no significant difference |" in section
-    assert "| LiftBarrier | large_dp | 50.0 | 60.0 | 0 | 1 | 1 | no significant difference |" in section
+    # Holm over the two pairs: 2 x 0.0625, and max(that, 1 x 1).
+    assert "| LiftBarrier | DP | 50.0 | 0.0 | 5 | 0 | 0.062 | 0.12 | no significant difference |" in section
+    assert "| LiftBarrier | large_dp | 50.0 | 60.0 | 0 | 1 | 1 | 1 | no significant difference |" in section
     assert "wo_cls" not in section  # other seeds: not paired
-    assert "Over 2 pairs: ahead in 0, behind in 0, no significant difference in 2." in section
+    assert ("Over 2 pairs, with Holm's correction: ahead in 0, behind in 0, no significant difference in 2. "
+            "Per pair at p < 0.05, uncorrected: ahead in 0, behind in 0, no significant difference in 2.") in section
     assert md.index("## Table III") < md.index("## CLS-DP (ours) against each method") < md.index("## Progress")
     paired = json.loads(out.with_name("paired.json").read_text())["paired"]
     assert paired[0] == {"task": "LiftBarrier", "reference": "clsdp", "method_label": "DP", "reference_percent": 50.0,
                          "method_percent": 0.0, "only_reference": 5, "only_method": 0, "both": 0,
-                         "p_value": pytest.approx(0.0625), "verdict": "no significant difference"}
+                         "p_value": pytest.approx(0.0625), "p_holm": pytest.approx(0.125),
+                         "verdict": "no significant difference", "verdict_uncorrected": "no significant difference"}
 
 
 def test_paired_verdicts_need_p_below_the_threshold(tmp_path: Path) -> None:
@@ -132,13 +135,26 @@ def test_paired_verdicts_need_p_below_the_threshold(tmp_path: Path) -> None:
     out = tmp_path / "verdicts"
     run(["--results", str(root), "--out", str(out)])
     md = out.with_name("verdicts.md").read_text()
-    assert "| LiftBarrier | DP | 0.0 | 100.0 | 0 | 10 | 0.002 | behind |" in md
-    assert "Over 2 pairs: ahead in 0, behind in 1, no significant difference in 1." in md
+    assert "| LiftBarrier | DP | 0.0 | 100.0 | 0 | 10 | 0.002 | 0.0039 | behind |" in md
+    assert "with Holm's correction: ahead in 0, behind in 1, no significant difference in 1." in md
     flipped = tmp_path / "flipped"
     _write(flipped / "clsdp.json", _results("LiftBarrier", "clsdp", 10, 10))
     _write(flipped / "dp.json", _results("LiftBarrier", "dp", 0, 10))
     run(["--results", str(flipped), "--out", str(out)])
-    assert "| 10 | 0 | 0.002 | ahead |" in out.with_name("verdicts.md").read_text()
+    assert "| 10 | 0 | 0.002 | 0.002 | ahead |" in out.with_name("verdicts.md").read_text()
+
+
+def test_holm_correction_can_take_back_a_per_pair_verdict(tmp_path: Path) -> None:
+    root = tmp_path / "runs"
+    _write(root / "clsdp.json", _results("LiftBarrier", "clsdp", 6, 10))
+    _write(root / "dp.json", _results("LiftBarrier", "dp", 0, 10))  # 6 seeds only CLS-DP's: p = 2 / 2**6
+    _write(root / "large_dp.json", _results("LiftBarrier", "large_dp", 6, 10))  # the same seeds: p = 1
+    out = tmp_path / "holm"
+    run(["--results", str(root), "--out", str(out)])
+    assert "| LiftBarrier | DP | 60.0 | 0.0 | 6 | 0 | 0.031 | 0.062 | no significant difference |" in (
+        out.with_name("holm.md").read_text())
+    dp = json.loads(out.with_name("holm.json").read_text())["paired"][0]
+    assert (dp["verdict"], dp["verdict_uncorrected"]) == ("no significant difference", "ahead")
 
 
 def test_exactly_one_method_is_the_reference() -> None:

@@ -79,6 +79,18 @@ def paired_outcome(first: Sequence[Episode], second: Sequence[Episode],
     return PairedOutcome(only_first, only_second, outcomes.count((True, True)), float(p_value))
 
 
+def holm_adjusted(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values, in the input's order: those below alpha are the hypotheses the
+    procedure rejects with a family-wise error rate of at most alpha over all of them."""
+    order = sorted(range(len(p_values)), key=lambda i: p_values[i])
+    adjusted = [1.0] * len(p_values)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(p_values) - rank) * p_values[i]))
+        adjusted[i] = running
+    return adjusted
+
+
 @dataclass(frozen=True)
 class ConditionProgress:
     """How often, and how early, one task condition held over a set of episodes."""

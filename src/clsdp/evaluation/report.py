@@ -6,7 +6,8 @@ and method with Wilson 95% error bars), each atomically. Where the files record 
 the report adds Table II under RoboFactory's original success checks (what the paper's numbers
 use) and a progress table: per task and method, how often and how early each of the task's
 conditions held, so a 0% still says how far the policies got. Where CLS-DP has results, a paired
-section sets it against every other method on each task's shared seeds (exact McNemar test).
+section sets it against every other method on each task's shared seeds (exact McNemar test, Holm-
+adjusted over the pairs).
 Results on demo (training) seeds are a diagnostic and are refused. The markdown and JSON are a
 deterministic function of the input files, so re-running reproduces a committed table byte for byte.
 
@@ -32,6 +33,7 @@ from clsdp.evaluation.metrics import (
     PairedOutcome,
     SuccessKey,
     condition_progress,
+    holm_adjusted,
     paired_outcome,
     parameter_efficiency,
     success_rate,
@@ -50,7 +52,8 @@ AGENT_GROUPS: dict[int, tuple[str, ...]] = {
 REFERENCE_METHOD = next(name for name, spec in METHODS.items() if spec.reference)
 """The method the paired section sets against every other one: the paper's (`MethodSpec.reference`)."""
 SIGNIFICANCE = 0.05
-"""Two-sided p below which the paired section calls a team ahead or behind (per pair, uncorrected)."""
+"""The paired section calls a team ahead or behind where its Holm-adjusted p (family-wise error over all
+the report's pairs) is below this; the per-pair, uncorrected verdicts are counted beside."""
 MISSING = "–"
 
 
@@ -123,11 +126,22 @@ class PairedCell:
     other: Cell
     outcome: PairedOutcome
     """`only_first`: seeds only the reference method's team solved."""
+    p_holm: float
+    """`outcome.p_value` adjusted by Holm's method over all the report's pairs."""
 
     @property
     def verdict(self) -> str:
-        """"ahead" / "behind" (the reference method) where p < SIGNIFICANCE, else "no significant difference"."""
-        if self.outcome.p_value >= SIGNIFICANCE:
+        """"ahead" / "behind" (the reference method) where p_holm < SIGNIFICANCE, else "no significant
+        difference"."""
+        return self._verdict(self.p_holm)
+
+    @property
+    def verdict_uncorrected(self) -> str:
+        """As `verdict`, on the pair's own p."""
+        return self._verdict(self.outcome.p_value)
+
+    def _verdict(self, p: float) -> str:
+        if p >= SIGNIFICANCE:
             return "no significant difference"
         return "ahead" if self.outcome.only_first > self.outcome.only_second else "behind"
 
@@ -271,7 +285,7 @@ def _paired(by_method: dict[str, dict[str, tuple[str, EvalResults]]], table_ii: 
     if REFERENCE_METHOD not in rows:
         return ()
     reference = rows[REFERENCE_METHOD]
-    cells = []
+    pairs = []
     for task, ref_cell in reference.cells.items():
         ref = by_method[REFERENCE_METHOD][task][1]
         seeds = sorted(e.seed for e in ref.episodes)
@@ -280,9 +294,10 @@ def _paired(by_method: dict[str, dict[str, tuple[str, EvalResults]]], table_ii: 
                 continue
             other = by_method[row.method][task][1]
             if sorted(e.seed for e in other.episodes) == seeds:
-                cells.append(PairedCell(task, row.label, ref_cell, row.cells[task],
-                                        paired_outcome(ref.episodes, other.episodes, key)))
-    return tuple(cells)
+                pairs.append((task, row.label, ref_cell, row.cells[task],
+                              paired_outcome(ref.episodes, other.episodes, key)))
+    adjusted = holm_adjusted([outcome.p_value for *_, outcome in pairs])
+    return tuple(PairedCell(*pair, p_holm=p) for pair, p in zip(pairs, adjusted, strict=True))
 
 
 def _method_row(method: str, label: str, entries: dict[str, tuple[str, EvalResults]], key: SuccessKey) -> MethodRow:
@@ -393,20 +408,27 @@ def _paired_section(cells: Sequence[PairedCell]) -> list[str]:
     reference = METHODS[REFERENCE_METHOD].label
     lines = [f"## {reference} against each method, seed by seed", "",
              f"Per task, the evaluation seeds that only {reference}'s team solved and those only the other "
-             "method's solved (the report's success metric), and the exact McNemar test's two-sided p-value on "
-             f"them: ahead or behind where p < {SIGNIFICANCE}, per pair and uncorrected for the number of pairs. "
+             "method's solved (the report's success metric), the exact McNemar test's two-sided p-value on "
+             f"them, and that p adjusted by Holm's method over the {len(cells)} pairs: ahead or behind where the "
+             f"adjusted p < {SIGNIFICANCE} (a family-wise error of at most {SIGNIFICANCE} over all the pairs). "
              "One training per cell: a difference says which trained team did better on these seeds, not that "
              "one method is better than the other across trainings.", "",
-             f"| task | method | {reference} % | method % | only {reference} | only method | p | {reference} is |",
-             "|---|---|---|---|---|---|---|---|"]
+             f"| task | method | {reference} % | method % | only {reference} | only method | p | p (Holm) | "
+             f"{reference} is |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for c in cells:
         lines.append(f"| {c.task} | {c.label} | {c.reference.percent:.1f} | {c.other.percent:.1f} | "
-                     f"{c.outcome.only_first} | {c.outcome.only_second} | {c.outcome.p_value:.2g} | {c.verdict} |")
-    verdicts = [c.verdict for c in cells]
-    lines += ["", f"Over {len(cells)} pairs: ahead in {verdicts.count('ahead')}, behind in "
-                  f"{verdicts.count('behind')}, no significant difference in "
-                  f"{verdicts.count('no significant difference')}."]
+                     f"{c.outcome.only_first} | {c.outcome.only_second} | {c.outcome.p_value:.2g} | "
+                     f"{c.p_holm:.2g} | {c.verdict} |")
+    lines += ["", f"Over {len(cells)} pairs, with Holm's correction: {_verdict_counts([c.verdict for c in cells])}. "
+                  f"Per pair at p < {SIGNIFICANCE}, uncorrected: "
+                  f"{_verdict_counts([c.verdict_uncorrected for c in cells])}."]
     return lines
+
+
+def _verdict_counts(verdicts: list[str]) -> str:
+    return (f"ahead in {verdicts.count('ahead')}, behind in {verdicts.count('behind')}, no significant difference "
+            f"in {verdicts.count('no significant difference')}")
 
 
 def render_markdown(report: Report, command: str) -> str:
@@ -479,7 +501,8 @@ def report_dict(report: Report, command: str) -> dict:
         data["paired"] = [{"task": c.task, "reference": REFERENCE_METHOD, "method_label": c.label,
                            "reference_percent": _r(c.reference.percent), "method_percent": _r(c.other.percent),
                            "only_reference": c.outcome.only_first, "only_method": c.outcome.only_second,
-                           "both": c.outcome.both, "p_value": c.outcome.p_value, "verdict": c.verdict}
+                           "both": c.outcome.both, "p_value": c.outcome.p_value, "p_holm": c.p_holm,
+                           "verdict": c.verdict, "verdict_uncorrected": c.verdict_uncorrected}
                           for c in report.paired]
     if report.progress:
         data["progress"] = [{"task": t, "method_label": label,
