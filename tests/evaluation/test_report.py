@@ -141,7 +141,9 @@ def test_paired_verdicts_need_p_below_the_threshold(tmp_path: Path) -> None:
     _write(flipped / "clsdp.json", _results("LiftBarrier", "clsdp", 10, 10))
     _write(flipped / "dp.json", _results("LiftBarrier", "dp", 0, 10))
     run(["--results", str(flipped), "--out", str(out)])
-    assert "| 10 | 0 | 0.002 | 0.002 | ahead |" in out.with_name("verdicts.md").read_text()
+    flipped_md = out.with_name("verdicts.md").read_text()
+    assert "| 10 | 0 | 0.002 | 0.002 | ahead |" in flipped_md  # one pair: Holm leaves its p as it is
+    assert "over the 1 pair:" in flipped_md and "Over 1 pair, with Holm's correction: ahead in 1," in flipped_md
 
 
 def test_holm_correction_can_take_back_a_per_pair_verdict(tmp_path: Path) -> None:

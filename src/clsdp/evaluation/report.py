@@ -406,10 +406,11 @@ def _sources(report: Report) -> list[str]:
 
 def _paired_section(cells: Sequence[PairedCell]) -> list[str]:
     reference = METHODS[REFERENCE_METHOD].label
+    pairs = f"{len(cells)} pair{'' if len(cells) == 1 else 's'}"
     lines = [f"## {reference} against each method, seed by seed", "",
              f"Per task, the evaluation seeds that only {reference}'s team solved and those only the other "
              "method's solved (the report's success metric), the exact McNemar test's two-sided p-value on "
-             f"them, and that p adjusted by Holm's method over the {len(cells)} pairs: ahead or behind where the "
+             f"them, and that p adjusted by Holm's method over the {pairs}: ahead or behind where the "
              f"adjusted p < {SIGNIFICANCE} (a family-wise error of at most {SIGNIFICANCE} over all the pairs). "
              "One training per cell: a difference says which trained team did better on these seeds, not that "
              "one method is better than the other across trainings.", "",
@@ -420,7 +421,7 @@ def _paired_section(cells: Sequence[PairedCell]) -> list[str]:
         lines.append(f"| {c.task} | {c.label} | {c.reference.percent:.1f} | {c.other.percent:.1f} | "
                      f"{c.outcome.only_first} | {c.outcome.only_second} | {c.outcome.p_value:.2g} | "
                      f"{c.p_holm:.2g} | {c.verdict} |")
-    lines += ["", f"Over {len(cells)} pairs, with Holm's correction: {_verdict_counts([c.verdict for c in cells])}. "
+    lines += ["", f"Over {pairs}, with Holm's correction: {_verdict_counts([c.verdict for c in cells])}. "
                   f"Per pair at p < {SIGNIFICANCE}, uncorrected: "
                   f"{_verdict_counts([c.verdict_uncorrected for c in cells])}."]
     return lines
