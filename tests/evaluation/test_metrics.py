@@ -1,5 +1,5 @@
-"""Wilson interval against published values; success rate, the paired McNemar test, Holm's adjustment, parameter efficiency
-and condition progress by hand."""
+"""Wilson interval against published values; success rate, the paired McNemar test, Holm's adjustment,
+parameter efficiency and condition progress by hand."""
 
 import pytest
 

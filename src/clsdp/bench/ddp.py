@@ -18,7 +18,7 @@ import os
 import socket
 import statistics
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -79,7 +79,7 @@ def _timed_steps(rank: int, world: int, threads: int, args: DDPBenchArgs, base: 
     torch.set_num_threads(threads)
     acc = make_accelerator()
     spec = get_method(args.method)
-    cfg = configure(base.with_dims(num_agents=args.num_agents, image_size=args.image_size or base.dims.image_size),
+    cfg = configure(base.with_dims(num_agents=args.num_agents, image_size=args.image_size),
                     spec.name)
     train_cfg = spec.train_config(cfg, spec.policy_stage)
     per_process = train_cfg.batch_size // world
@@ -126,6 +126,7 @@ def bench_ddp(args: DDPBenchArgs, config: ExperimentConfig | None = None) -> dic
         raise ValueError(f"workers={args.workers}: DDP needs at least 2 processes")
     spec = get_method(args.method)
     base = config or PRESETS[args.preset]()
+    args = replace(args, image_size=args.image_size or base.dims.image_size)  # resolved once, for every process
     batch_size = spec.train_config(configure(base, spec.name), spec.policy_stage).batch_size
     if batch_size % args.workers:
         raise ValueError(f"the preset's batch of {batch_size} does not split over {args.workers} processes")
@@ -136,7 +137,7 @@ def bench_ddp(args: DDPBenchArgs, config: ExperimentConfig | None = None) -> dic
     medians = {setting: round(statistics.median(v), 4) for setting, v in rounds.items()}
     return {
         "method": spec.name, "num_agents": args.num_agents, "preset": args.preset,
-        "image_size": args.image_size or base.dims.image_size, "workers": args.workers, "global_batch_size": batch_size,
+        "image_size": args.image_size, "workers": args.workers, "global_batch_size": batch_size,
         "settings": {"one process": f"1 process x {args.workers} torch threads",
                      "DDP": f"{args.workers} gloo processes x 1 torch thread, {batch_size // args.workers} samples each"},
         "steps": args.steps, "rounds": args.rounds,

@@ -6,10 +6,10 @@ and method with Wilson 95% error bars), each atomically. Where the files record 
 the report adds Table II under RoboFactory's original success checks (what the paper's numbers
 use) and a progress table: per task and method, how often and how early each of the task's
 conditions held, so a 0% still says how far the policies got. Where CLS-DP has results, a paired
-section sets it against every other method on each task's shared seeds (exact McNemar test, Holm-
-adjusted over the pairs).
-Results on demo (training) seeds are a diagnostic and are refused. The markdown and JSON are a
-deterministic function of the input files, so re-running reproduces a committed table byte for byte.
+section sets it against every other method on each task's shared seeds (exact McNemar test,
+Holm-adjusted over the pairs). Results on demo (training) seeds are a diagnostic and are refused.
+The markdown and JSON are a deterministic function of the input files, so re-running reproduces a
+committed table byte for byte.
 
     clsdp report --results runs/eval --out docs/results/report
     clsdp report --results runs/eval/a.json runs/eval/b.json --key success_at_end
