@@ -62,6 +62,8 @@ COMMANDS: dict[str, Command] = {
                              "Evaluation ms per step, cameras rendered at every step vs at the steps a policy reads."),
     "bench train": Command("clsdp.bench.commands:train_command",
                            "Stage-2 training samples/s and one agent's ms per chunk (DDPM-K, DDIM)."),
+    "bench step": Command("clsdp.bench.commands:step_command",
+                          "The real training step on a real store by phase, against a baseline commit side by side."),
     "bench latency": Command("clsdp.bench.commands:latency_command",
                              "Per-agent ms per action chunk, CLS-DP vs centralized DP, N = 2..8."),
     "bench demos": Command("clsdp.bench.commands:demos_command",

@@ -102,6 +102,18 @@ def test_spatial_softmax_returns_expected_keypoint_coordinates() -> None:
     assert torch.allclose(pool(fmap), torch.tensor([[-1.0, 1.0]]))  # (x, y) in [-1, 1]
 
 
+def test_random_shift_takes_each_images_window_at_its_drawn_offset() -> None:
+    """Equal to indexing every pixel of the padded batch at (dy + row, dx + col), with the same draws."""
+    images = torch.rand(5, 4, 9, 7)
+    torch.manual_seed(3)
+    shifted = random_shift(images, 3)
+    torch.manual_seed(3)
+    dx, dy = torch.randint(0, 7, (2, 5))
+    padded = torch.nn.functional.pad(images, (3, 3, 3, 3), mode="replicate")
+    for b in range(5):
+        assert torch.equal(shifted[b], padded[b, :, dy[b]:dy[b] + 9, dx[b]:dx[b] + 7])
+
+
 def test_random_shift_moves_images_only_in_training() -> None:
     torch.manual_seed(0)  # the shifts are random: pin them
     images = torch.rand(4, 3, 16, 16)

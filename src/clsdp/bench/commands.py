@@ -1,4 +1,4 @@
-"""`clsdp bench env | rollout | train | latency | demos | step-costs | ddp | data`: thin tyro layers over the benchmark functions."""
+"""`clsdp bench env | rollout | train | step | latency | demos | step-costs | ddp | data`: thin tyro layers over the benchmark functions."""
 
 from __future__ import annotations
 
@@ -102,6 +102,39 @@ def train_command(argv: list[str]) -> None:
             table.add_row(key, f"{value:,.2f}" if isinstance(value, float) else str(value))
         Console().print(table)
     print(json.dumps(result, indent=2))
+
+
+def step_command(argv: list[str]) -> None:
+    """The real training step on a real store, by phase, today's package against a baseline commit's."""
+    from clsdp.bench.step import StepBenchArgs, StepBenchError, bench_step
+
+    args = tyro.cli(StepBenchArgs, args=argv, prog="clsdp bench step")
+    try:
+        measurement = bench_step(args)
+    except StepBenchError as error:
+        raise SystemExit(f"clsdp bench step: {error}") from None
+    result, text = _recorded(measurement, args)
+    if args.json:
+        print(text)
+        return
+    sides = result["sides"]
+    table = Table(title=f"{result['method']} {result['stage']}, agent {result['agent']}, batch "
+                        f"{sides['current']['batch_size']}: median ms per phase over {sides['current']['timed_steps']} steps")
+    table.add_column("phase")
+    for name in sides:
+        table.add_column(name, justify="right")
+    if "speedup" in result:
+        table.add_column("baseline / current", justify="right")
+    for phase in (*sides["current"]["median_s"], "step"):
+        row = [1000 * (s["step_s"] if phase == "step" else s["median_s"][phase]) for s in sides.values()]
+        ratio = [f"{result['speedup'][phase]:.2f}x"] if "speedup" in result else []
+        table.add_row(phase, *(f"{ms:.1f}" for ms in row), *ratio)
+    table.add_row("samples / s", *(f"{s['samples_per_s']:.1f}" for s in sides.values()),
+                  *([f"{result['speedup']['step']:.2f}x"] if "speedup" in result else []))
+    table.add_row("prepare_data s", *(f"{s['prepare_data_s']:.1f}" for s in sides.values()),
+                  *([f"{result['speedup']['prepare_data'] or 0:.2f}x"] if "speedup" in result else []))
+    Console().print(table)
+    print(json.dumps(result))
 
 
 def latency_command(argv: list[str]) -> None:

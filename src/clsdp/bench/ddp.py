@@ -30,7 +30,7 @@ from clsdp.config import PRESETS, ExperimentConfig, PresetName
 from clsdp.methods import STEP_COST_BASELINES, MethodName, configure, get_method
 from clsdp.training.data import open_training_data
 from clsdp.training.ema import EMA
-from clsdp.training.loop import make_accelerator, train_step
+from clsdp.training.loop import make_accelerator, make_optimizer, train_step
 
 SETTINGS = ("one process", "DDP")
 """The two ways of using the cores, in the order each round times them."""
@@ -90,7 +90,7 @@ def _timed_steps(rank: int, world: int, threads: int, args: DDPBenchArgs, base: 
     own = Subset(spec.prepare_data(spec.policy_stage, data.train, model),
                  range(rank * per_process, (rank + 1) * per_process))
     batch = next(iter(DataLoader(own, batch_size=per_process)))
-    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=train_cfg.lr)
+    opt = make_optimizer(model, train_cfg)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda step: 1.0)
     ema = EMA(model, train_cfg.ema)
     ddp_model, opt = acc.prepare(model, opt)

@@ -4,6 +4,8 @@ Builds the default method's deployed policy model (CLS-DP: the contextualizer pr
 untrained: timing does not depend on the weights) on synthetic data, then measures (a) optimizer steps of the action-expert stage
 (prior sampling + diffusion loss + backward + Adam) as samples/s, and (b) one action chunk for a
 single agent (prior sample + reverse diffusion) with DDPM over all K steps and with DDIM.
+The step here runs the prior on synthetic data; `clsdp bench step` times the step `clsdp train`
+runs (cached prior, real store) by phase.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from clsdp.bench.timing import median_seconds
 from clsdp.config import PRESETS
 from clsdp.methods import DEFAULT_METHOD, configure, get_method
 from clsdp.provenance import cpu_model
+from clsdp.training.loop import make_optimizer
 from clsdp.training.synthetic import SyntheticAgentDataset
 
 
@@ -51,7 +54,7 @@ def run_bench(
     agent = spec.build(spec.policy_stage, cfg, ds.fit_normalizer()).model
     batch = next(iter(DataLoader(ds, batch_size=batch_size)))
     window = {k: v[:1] for k, v in batch.items()}  # one agent, one observation window
-    opt = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad], lr=1e-4)
+    opt = make_optimizer(agent, cfg.stage2)
     step_s = median_seconds(lambda: _train_step(agent.train(), batch, opt), train_steps, warmup_steps)
     agent.eval()
     k = cfg.action_expert.diffusion.num_train_timesteps

@@ -89,7 +89,10 @@ class ResNet18GN(nn.Module):
         self.register_buffer("std", torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1), persistent=False)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
-        return self.stages(self.stem((images - self.mean) / self.std))
+        # channels-last activations take oneDNN's faster convolutions on CPU (bench: `clsdp bench step`);
+        # the weights keep the default layout, so checkpoints are unchanged
+        x = ((images - self.mean) / self.std).contiguous(memory_format=torch.channels_last)
+        return self.stages(self.stem(x))
 
 
 class SpatialSoftmax(nn.Module):
@@ -109,15 +112,16 @@ class SpatialSoftmax(nn.Module):
 
 
 def random_shift(images: torch.Tensor, pad: int) -> torch.Tensor:
-    """(B, 3, h, w) -> same shape, each image shifted by up to `pad` pixels (edge replicate)."""
+    """(B, C, h, w) -> same shape, each image shifted by up to `pad` pixels (edge replicate).
+
+    The window of each image is read from a strided view of all (2 pad + 1)^2 windows of the padded
+    batch, one gather instead of indexing every pixel; the draws are (dx, dy) = randint(0, 2 pad + 1, (2, B)).
+    """
     b, _, h, w = images.shape
     padded = F.pad(images, (pad, pad, pad, pad), mode="replicate")
     dx, dy = torch.randint(0, 2 * pad + 1, (2, b), device=images.device)
-    rows = (dy[:, None] + torch.arange(h, device=images.device)[None])[:, None, :, None]  # (B, 1, h, 1)
-    cols = (dx[:, None] + torch.arange(w, device=images.device)[None])[:, None, None, :]  # (B, 1, 1, w)
-    batch = torch.arange(b, device=images.device)[:, None, None, None]
-    channel = torch.arange(images.shape[1], device=images.device)[None, :, None, None]
-    return padded[batch, channel, rows, cols]
+    windows = padded.unfold(2, h, 1).unfold(3, w, 1)  # (B, C, 2 pad + 1, 2 pad + 1, h, w)
+    return windows[torch.arange(b, device=images.device), :, dy, dx]  # (B, C, h, w)
 
 
 class ImageFeatureEncoder(nn.Module):

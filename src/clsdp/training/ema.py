@@ -25,11 +25,11 @@ class EMA:
 
     @torch.no_grad()
     def update(self, model: nn.Module, step: int) -> None:
-        """shadow <- decay * shadow + (1 - decay) * param, decay from `EMAConfig.decay(step)`."""
-        decay = self.cfg.decay(step)
-        for name, p in model.named_parameters():
-            if name in self.shadow:
-                self.shadow[name].lerp_(p.detach(), 1.0 - decay)
+        """shadow <- decay * shadow + (1 - decay) * param, decay from `EMAConfig.decay(step)`; one
+        multi-tensor lerp over all parameters (torch's foreach kernel, as torch.optim uses)."""
+        params = dict(model.named_parameters())
+        torch._foreach_lerp_(list(self.shadow.values()), [params[n].detach() for n in self.shadow],
+                             1.0 - self.cfg.decay(step))
 
     def state_dict(self) -> dict[str, torch.Tensor]:
         return dict(self.shadow)
