@@ -1,5 +1,7 @@
 """Shared fixtures: a tiny text model on disk and a tiny experiment config (tests/helpers/tiny.py),
-and a tiny real LiftBarrier store with depth and point clouds (tests/helpers/geometry_store.py).
+two LiftBarrier expert demos and a tiny real LiftBarrier store with depth and point clouds
+(tests/helpers/geometry_store.py); the last two are built once per test run, whatever the number
+of pytest-xdist workers (tests/helpers/shared.py).
 
 Also pins torch to one intra-op thread for the whole suite."""
 
@@ -13,13 +15,29 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from clsdp.config import ExperimentConfig  # noqa: E402
+from helpers.shared import build_once  # noqa: E402
 from helpers.tiny import save_tiny_bert, tiny_config  # noqa: E402
 
 if TYPE_CHECKING:
+    from clsdp.experts.demos import DemoConfig
     from helpers.geometry_store import GeometryStore
 
 # The CPU is small and shared: one intra-op thread avoids OpenMP oversubscription (6x faster here).
 torch.set_num_threads(1)
+
+LONGEST_FILES = ("benchmark/test_benchmark_smoke.py", "evaluation/test_rollout.py", "evaluation/test_eval_resume.py")
+"""The files that take longest (`pytest --durations=0`), collected first so that pytest-xdist starts
+them first and the other files fill the other worker meanwhile."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    tests = Path(__file__).resolve().parent
+
+    def rank(item: pytest.Item) -> int:
+        path = item.path.relative_to(tests).as_posix() if item.path.is_relative_to(tests) else ""
+        return LONGEST_FILES.index(path) if path in LONGEST_FILES else len(LONGEST_FILES)
+
+    items.sort(key=rank)  # stable: every file keeps its own order
 
 
 @pytest.fixture(scope="session")
@@ -35,8 +53,22 @@ def tiny_cfg(tiny_text_dir: Path) -> ExperimentConfig:
 @pytest.fixture(scope="session")
 def liftbarrier_geometry_store(tmp_path_factory: pytest.TempPathFactory) -> "GeometryStore":
     """A real LiftBarrier store built with `--geometry` (2 expert episodes, seeds 0 and 1, 64 x 64
-    cameras, image size 32, one training and one validation episode); built once per session
-    (about a minute), read-only for the tests."""
+    cameras, image size 32, one training and one validation episode); built once per test run
+    (about half a minute), read-only for the tests."""
     from helpers.geometry_store import make_geometry_store  # imports ManiSkill: only when used
 
-    return make_geometry_store(tmp_path_factory.mktemp("geometry_store"))
+    return build_once(tmp_path_factory, "geometry_store", make_geometry_store)
+
+
+def _two_liftbarrier_demos(folder: Path) -> "tuple[DemoConfig, dict]":
+    from clsdp.experts.demos import DemoConfig, generate_demos  # imports ManiSkill: only when used
+
+    config = DemoConfig(task="LiftBarrier", num=2, out=folder, workers=2, camera_height=32, camera_width=32)
+    return config, generate_demos(config)
+
+
+@pytest.fixture(scope="session")
+def liftbarrier_demos(tmp_path_factory: pytest.TempPathFactory) -> "tuple[DemoConfig, dict]":
+    """(config, manifest) of 2 LiftBarrier expert demos from `clsdp demos` (seeds 0 and 1, 32 x 32
+    cameras); read-only for the tests."""
+    return build_once(tmp_path_factory, "liftbarrier_demos", _two_liftbarrier_demos)

@@ -143,3 +143,12 @@ def test_bad_render_profile_and_split_are_clear_errors():
         make_env("LiftBarrier", render_profile="ultra")
     with pytest.raises(ValueError, match="instruction split|instruction_split"):
         make_env("LiftBarrier", instruction_split="test")
+
+
+def test_the_process_keeps_one_idle_render_system_after_its_envs_close():
+    """Later envs reuse SAPIEN's renderer instead of starting it again (`make._IDLE_RENDER_SYSTEMS`)."""
+    from clsdp.envs import make
+
+    for task in ("LiftBarrier", "PlaceFood"):
+        make_env(task, obs_mode="rgb", camera_size=CAMERA).close()
+    assert len(make._IDLE_RENDER_SYSTEMS) == 1

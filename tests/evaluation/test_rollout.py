@@ -27,7 +27,7 @@ from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.envs.episode import reset_episode
 from clsdp.envs.make import make_env
 from clsdp.evaluation.rollout import RolloutSettings, evaluate, run_episode
-from clsdp.experts.demos import DemoConfig, generate_demos
+from clsdp.experts.demos import DemoConfig, demo_path
 from clsdp.methods.team import DecentralizedTeam, to_policy_image
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.runs.layout import latest_checkpoint
@@ -86,11 +86,10 @@ def test_a_policy_asking_for_privileged_keys_is_refused():
 
 
 @pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory) -> Path:
-    """A CLS-DP run (both stages, both agents) trained for a few steps on 2 expert demos."""
+def tiny_run(tmp_path_factory, liftbarrier_demos) -> Path:
+    """A CLS-DP run (both stages, both agents) trained for a few steps on the session's 2 expert demos."""
     root = tmp_path_factory.mktemp("eval")
-    demos = DemoConfig(task="LiftBarrier", num=2, out=root / "demos", camera_height=32, camera_width=32)
-    generate_demos(demos)
+    demos, _ = liftbarrier_demos
     store = root / "data.zarr"
     build_dataset(BuildConfig(demos=[demos.task_dir], out=store, image_size=32, val_ratio=0.0))
     cfg = tiny_config(save_tiny_bert(root / "bert"), steps=2)
@@ -168,18 +167,18 @@ def test_skipping_the_renders_no_policy_reads_changes_no_action(tiny_run: Path) 
         assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
 
 
-def _demo_actions(tiny_run: Path) -> dict[str, np.ndarray]:
-    """The recorded actions of the fixture's demo of seed 0, per agent."""
-    demo = tiny_run.parent / "demos" / "LiftBarrier" / "seed_0000000.h5"
+def _demo_actions(demos: tuple[DemoConfig, dict]) -> dict[str, np.ndarray]:
+    """The recorded actions of the session's demo of seed 0, per agent."""
+    demo = demo_path(demos[0].task_dir, 0)
     with h5py.File(demo) as f:
         flat = f["traj_0/actions"][:]  # (T, N * 8), agent i in columns [8i, 8i + 8)
     return {agent_uid(i): flat[:, ACTION_DIM * i : ACTION_DIM * (i + 1)] for i in range(2)}
 
 
-def test_without_the_global_camera_every_agent_sees_and_does_the_same(tiny_run: Path) -> None:
+def test_without_the_global_camera_every_agent_sees_and_does_the_same(liftbarrier_demos: tuple[DemoConfig, dict]) -> None:
     """Evaluation renders only the agents' cameras: along a replayed demo, leaving the global camera
     out changes no agent's image or state, and the episode's result is the same."""
-    actions = _demo_actions(tiny_run)
+    actions = _demo_actions(liftbarrier_demos)
     envs = [make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA, global_camera=g) for g in (True, False)]
     observations = [reset_episode(env, 0)[0] for env in envs]
     assert set(observations[0]["sensor_data"]) - set(observations[1]["sensor_data"]) == {GLOBAL_CAMERA}
@@ -196,8 +195,8 @@ def test_without_the_global_camera_every_agent_sees_and_does_the_same(tiny_run: 
     assert results[0] == results[1] and results[0].success_once
 
 
-def test_episodes_record_the_first_step_of_every_task_condition(tiny_run: Path) -> None:
-    actions = _demo_actions(tiny_run)
+def test_episodes_record_the_first_step_of_every_task_condition(liftbarrier_demos: tuple[DemoConfig, dict]) -> None:
+    actions = _demo_actions(liftbarrier_demos)
     env = make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA)
     settings = RolloutSettings(task="LiftBarrier", make_team=None, camera_hw=CAMERA, hold_after_success=2)
     result = run_episode(env, ReplayTeam(actions), settings, seed=0)  # the demo's own seed: a replay

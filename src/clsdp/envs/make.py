@@ -13,6 +13,22 @@ DEPTH_OBS_MODE = "rgb+depth"
 observations (`local_observation` then adds depth and camera parameters)."""
 OBS_MODES = ("rgb", DEPTH_OBS_MODE, "state", "state_dict", "none")
 
+_IDLE_RENDER_SYSTEMS: list[Any] = []
+"""One idle SAPIEN render system per process, made beside its first env that renders. ManiSkill
+builds a render system per env, and SAPIEN tears its renderer down with the last one alive: without
+this one, every env made after the others were closed paid the renderer's start again (about 4.5 s
+on a 2-core CPU with lavapipe; 0.3 s with it)."""
+
+
+def _keep_renderer_alive(env: gym.Env) -> None:
+    if _IDLE_RENDER_SYSTEMS:
+        return
+    import sapien
+
+    base = env.unwrapped
+    if base.scene.can_render():
+        _IDLE_RENDER_SYSTEMS.append(sapien.render.RenderSystem(base.backend.render_device))
+
 
 def make_env(
     task: str,
@@ -45,7 +61,7 @@ def make_env(
         if height <= 0 or width <= 0:
             raise ValueError(f"camera_size must be positive (height, width), got {camera_size}")
         kwargs["sensor_configs"] = {"width": int(width), "height": int(height)}
-    return gym.make(
+    env = gym.make(
         spec.env_id,
         obs_mode=obs_mode,
         render_profile=render_profile,
@@ -53,3 +69,5 @@ def make_env(
         global_camera=global_camera,
         **kwargs,
     )
+    _keep_renderer_alive(env)
+    return env
