@@ -26,8 +26,9 @@ if TYPE_CHECKING:
 torch.set_num_threads(1)
 
 LONGEST_FILES = ("benchmark/test_benchmark_smoke.py", "evaluation/test_rollout.py", "evaluation/test_eval_resume.py")
-"""The files that take longest (`pytest --durations=0`), collected first so that pytest-xdist starts
-them first and the other files fill the other worker meanwhile."""
+"""The files that take longest (`pytest --durations=0`), collected first: pytest-xdist's worksteal
+hands each worker one contiguous half of the collection, so the first worker starts on them while
+the second runs the many short files, and whichever ends first steals from the other's tail."""
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

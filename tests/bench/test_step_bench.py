@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.bench.step import StepBenchArgs, StepBenchError, bench_step, export_tree
+from clsdp.bench.step import StepBenchArgs, StepBenchError, bench_step, export_tree, step_markdown
 from clsdp.bench.step_worker import PHASES
 from clsdp.cli import main
 from clsdp.data.build import BuildConfig, build_dataset
@@ -39,6 +39,10 @@ def test_steps_today_and_a_baseline_side_by_side_by_phase(store: Path, tmp_path:
     assert result["speedup"]["step"] == pytest.approx(baseline["step_s"] / current["step_s"], rel=2e-3)
     assert len(result["baseline_commit"]) == 40 and result["date"] and result["cpu"]
     assert result["command"] is None or result["command"].startswith("clsdp bench step")
+    table = out.with_suffix(".md").read_text()
+    assert table == step_markdown(result)
+    step_row = f"| step | {1000 * baseline['step_s']:.1f} | {1000 * current['step_s']:.1f} | {result['speedup']['step']:.2f}x |"
+    assert step_row in table and result["baseline_commit"][:12] in table
 
 
 def test_refuses_what_it_cannot_time(tmp_path: Path, store: Path) -> None:

@@ -30,6 +30,7 @@ from clsdp.methods import DEFAULT_METHOD, METHODS, configure
 from clsdp.provenance import package_tree
 from clsdp.runs.layout import CONFIG_FILE, DATASET_FINGERPRINT, checkpoint_path, stage_run_dir
 from clsdp.seeds import EVAL_SEED_START, VAL_SEED_START
+from clsdp.training.early_stop import STOP_RECORD
 from helpers.demo_files import write_demo_file
 
 REPO = Path(__file__).resolve().parents[2]
@@ -171,6 +172,20 @@ def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_pat
     assert plan.status[f"LiftBarrier/{joint.name}/eval"].state == CONFLICT
     with pytest.raises(SystemExit, match=r"has 3 episodes, the recipe asks 1: delete it"):
         benchmark_command(["--config", "smoke", "--root", str(tmp_path)])
+
+
+def test_a_run_its_stopping_rule_ended_is_finished(tmp_path: Path) -> None:
+    """The smoke joint run's latest checkpoint, step 2 of 4: to resume, unless its config records that
+    the stopping rule ended the run there."""
+    config = load_config("smoke")
+    paths = BenchmarkPaths.of(config, tmp_path)
+    joint = next(s for s in config.method_specs() if s.centralized)
+    ckpt = _fake_checkpoint(stage_run_dir(paths.run_root("LiftBarrier", joint.name), joint, joint.policy_stage), 2)
+    step_id = f"LiftBarrier/{joint.name}/{joint.policy_stage}"
+    assert make_plan(config, paths).status[step_id].state == TODO
+    (ckpt / CONFIG_FILE).write_text(json.dumps({STOP_RECORD: {"stopped_at_step": 2}}))
+    status = make_plan(config, paths).status[step_id]
+    assert (status.state, status.detail) == (DONE, "steps 2/4 (stopped early)")
 
 
 def test_an_evaluation_killed_midway_shows_its_journaled_episodes(tmp_path: Path) -> None:

@@ -106,7 +106,7 @@ def train_command(argv: list[str]) -> None:
 
 def step_command(argv: list[str]) -> None:
     """The real training step on a real store, by phase, today's package against a baseline commit's."""
-    from clsdp.bench.step import StepBenchArgs, StepBenchError, bench_step
+    from clsdp.bench.step import StepBenchArgs, StepBenchError, bench_step, step_markdown
 
     args = tyro.cli(StepBenchArgs, args=argv, prog="clsdp bench step")
     try:
@@ -114,6 +114,8 @@ def step_command(argv: list[str]) -> None:
     except StepBenchError as error:
         raise SystemExit(f"clsdp bench step: {error}") from None
     result, text = _recorded(measurement, args)
+    if args.out is not None:
+        atomic_write(args.out.with_suffix(".md"), step_markdown(result))
     if args.json:
         print(text)
         return

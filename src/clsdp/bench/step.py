@@ -58,6 +58,7 @@ class StepBenchArgs:
     threads: int = 1
     """torch intra-op threads of each worker."""
     out: Path | None = None
+    """Also write the JSON here, and its Markdown table beside it (`.md`), atomically."""
     json: bool = False
 
 
@@ -168,3 +169,33 @@ def _src_modified() -> bool:
 def _resolve(revision: str) -> str:
     return subprocess.run(["git", "-C", str(REPO), "rev-parse", revision], capture_output=True, text=True,
                           check=True).stdout.strip()
+
+
+def step_markdown(result: dict[str, Any]) -> str:
+    """The measurement (with its provenance) as a Markdown table: ms per phase of each side, and the ratios."""
+    sides, ratio = result["sides"], result.get("speedup")
+    names = list(sides)
+    current = sides["current"]
+    header = " | ".join(["phase", *(f"{n} ms" for n in names), *(["baseline / current"] if ratio else [])])
+    rows = [f"| {header} |", "|" + "---|" * (1 + len(names) + bool(ratio))]
+    for phase in (*current["median_s"], "step"):
+        ms = [1000 * (s["step_s"] if phase == "step" else s["median_s"][phase]) for s in sides.values()]
+        rows.append("| " + " | ".join([phase, *(f"{v:.1f}" for v in ms), *([f"{ratio[phase]:.2f}x"] if ratio else [])]) + " |")
+    rows.append("| " + " | ".join(["samples / s", *(f"{s['samples_per_s']:.1f}" for s in sides.values()),
+                                    *([f"{ratio['step']:.2f}x"] if ratio else [])]) + " |")
+    prepare = ratio.get("prepare_data") if ratio else None
+    rows.append("| " + " | ".join(["prepare_data s", *(f"{s['prepare_data_s']:.1f}" for s in sides.values()),
+                                    *([f"{prepare:.2f}x" if prepare else "-"] if ratio else [])]) + " |")
+    against = (f", against baseline commit `{result['baseline_commit'][:12]}`" if ratio else "")
+    modified = " (with uncommitted changes to src/)" if result.get("current_src_modified") else ""
+    return "\n".join([
+        f"# Training step by phase: {result['method']} {result['stage']}, agent {result['agent']}",
+        "",
+        f"`{result.get('command') or 'clsdp bench step'}` on commit `{(result.get('commit') or '?')[:12]}`{modified}"
+        f"{against}; {result['dataset']}, batch {current['batch_size']}, median of {current['timed_steps']} timed "
+        f"steps per side in alternating blocks; {result.get('cpu', '?')}, {result['cpu_count']} CPUs, "
+        f"{result.get('date', '?')}. Generated from the JSON beside this file.",
+        "",
+        *rows,
+        "",
+    ])

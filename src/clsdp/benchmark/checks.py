@@ -39,6 +39,7 @@ from clsdp.methods import MethodSpec
 from clsdp.provenance import package_tree
 from clsdp.runs.checkpoints import CheckpointError, checkpoint_config, checkpoint_json
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
+from clsdp.training.early_stop import STOP_RECORD
 
 UNCHECKED_CONFIG = "training config not recorded: unchecked against the recipe"
 
@@ -225,6 +226,8 @@ def check_training(recipe: TaskRecipe, step: Step, agent: int | None, paths: Ben
             _other_recipe(str(run_dir), trained, recipe, preset, spec, step.stage, "delete the run to train it again")
         if stale:
             return Check(False, conflict=stale)
+    if reached and reached < final and isinstance(raw, dict) and STOP_RECORD in raw:  # its stopping rule ended it
+        return Check(True, f"{reached}/{final} (stopped early)", left=0.0)
     return Check(reached == final, f"{reached}/{final}", left=1 - reached / final)
 
 

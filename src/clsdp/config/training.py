@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-CADENCE_FIELDS = ("steps", "epochs", "eval_every", "checkpoint_every", "log_every", "num_workers", "cache_images")
+CADENCE_FIELDS = ("steps", "epochs", "eval_every", "checkpoint_every", "log_every", "num_workers", "cache_images",
+                  "stop_patience", "stop_metric", "stop_min_improvement")
 """`TrainConfig` fields that set how long a run trains, how often it logs, validates and
 checkpoints and how it reads its data, not what a step does: a resumed run may change them (a
 longer `steps` stretches the cosine decay from the resume point on)."""
@@ -43,6 +44,13 @@ class TrainConfig:
     checkpoint_every: int = 500
     eval_every: int = 0
     """Validation loss and open-loop error every this many steps (0 = never); see `validation.py`."""
+    stop_patience: int = 0
+    """Stop after this many evaluations in a row without an improvement of `stop_metric` (0 = train all
+    the steps); see `clsdp.training.early_stop`. Needs `eval_every`."""
+    stop_metric: str = "open_loop/val/arm_median"
+    """The evaluation scalar the stopping rule watches (lower is better); stage 1 has `val/loss`."""
+    stop_min_improvement: float = 0.02
+    """A smaller relative fall than this counts as no improvement."""
     seed: int = 0
     num_workers: int = 0
     cache_images: bool = False
@@ -56,8 +64,12 @@ class TrainConfig:
         for name in ("steps", "batch_size", "lr", "checkpoint_every", "log_every"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"TrainConfig.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("warmup_steps", "eval_every", "num_workers"):
+        for name in ("warmup_steps", "eval_every", "num_workers", "stop_patience"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)}")
         if self.epochs is not None and self.epochs <= 0:
             raise ValueError(f"TrainConfig.epochs must be > 0, got {self.epochs}")
+        if self.stop_patience and not self.eval_every:
+            raise ValueError(f"TrainConfig.stop_patience {self.stop_patience} needs eval_every > 0 (it counts evaluations)")
+        if not 0.0 <= self.stop_min_improvement < 1.0:
+            raise ValueError(f"TrainConfig.stop_min_improvement must be in [0, 1), got {self.stop_min_improvement}")

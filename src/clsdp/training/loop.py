@@ -4,7 +4,8 @@ A `Stage` bundles a model whose `forward(batch, **loss_kwargs(step, total)) -> (
 is the stage's loss, with its `TrainConfig`. The loop runs plain on one CPU and under
 `accelerate launch` (DDP, gloo on CPU); it writes TensorBoard scalars and `metrics.jsonl` under
 the run directory, and checkpoints (see `checkpoint.py`) from which `resume=True` continues with
-the same step counter, lr, KL beta, RNG and batch order.
+the same step counter, lr, KL beta, RNG and batch order. A stage with `stop_patience` ends
+early once its validation scalar stops improving (see `early_stop.py`).
 """
 
 from __future__ import annotations
@@ -19,17 +20,18 @@ from typing import Any
 
 import torch
 from accelerate import Accelerator
-from accelerate.utils import send_to_device
+from accelerate.utils import broadcast_object_list, send_to_device
 from torch import nn
 from torch.utils.data import DataLoader, Dataset
 from tqdm.auto import tqdm
 
 from clsdp.config import ExperimentConfig
 from clsdp.config.training import TrainConfig
-from clsdp.runs.checkpoints import load_weights, model_state
+from clsdp.runs.checkpoints import checkpoint_json, load_weights, model_state
 from clsdp.runs.layout import MODEL_FILE, latest_checkpoint
 from clsdp.training.checkpoint import TrainingState, load_training_state, save_checkpoint
 from clsdp.training.data import EpochBatchSampler
+from clsdp.training.early_stop import STOP_RECORD, Plateau
 from clsdp.training.ema import EMA, ema_weights
 from clsdp.training.validation import Evaluator
 
@@ -172,16 +174,19 @@ def _trim_metrics(path: Path, last_step: int) -> None:
 
 
 def _save(acc: Accelerator, run_dir: Path, model: nn.Module, ema: EMA, opt: Any, sched: Any,
-          step: int, config: ExperimentConfig, stage: Stage) -> Path:
+          step: int, config: ExperimentConfig, stage: Stage, stopped: dict[str, Any] | None = None) -> Path:
     with ema_weights(model, ema):
         ema_state = model_state(model)
     state = TrainingState(step, opt.state_dict(), sched.state_dict(), ema.state_dict())
-    return save_checkpoint(acc, run_dir, model, ema_state, state, config, {"stage": stage.name, **stage.extra_config})
+    extra = {"stage": stage.name, **stage.extra_config, **({STOP_RECORD: stopped} if stopped else {})}
+    return save_checkpoint(acc, run_dir, model, ema_state, state, config, extra)
 
 
 def _log_evaluation(acc: Accelerator, model: nn.Module, ema: EMA, stage: Stage, step: int, total: int,
-                    logger: _Logger) -> None:
-    """The stage's evaluator on the EMA weights, by the main process (the others wait)."""
+                    logger: _Logger, plateau: Plateau | None) -> bool:
+    """The stage's evaluator on the EMA weights, by the main process (the others wait); whether the
+    stopping rule ends the run here (the main process decides, every process follows)."""
+    stop = [False]
     if acc.is_main_process:
         t0 = time.perf_counter()
         with ema_weights(model, ema):
@@ -189,7 +194,16 @@ def _log_evaluation(acc: Accelerator, model: nn.Module, ema: EMA, stage: Stage, 
         logger.log(step, {**scalars, "eval_seconds": time.perf_counter() - t0})
         summary = {k: round(v, 4) for k, v in scalars.items() if k.endswith(("arm_median", "val/loss"))}
         tqdm.write(f"step {step}: {summary}")
+        stop = [plateau is not None and plateau.observe(step, scalars)]
     acc.wait_for_everyone()
+    return bool(broadcast_object_list(stop)[0]) if acc.num_processes > 1 else stop[0]
+
+
+def stopped_early(run_dir: Path) -> dict[str, Any] | None:
+    """The stopping record of a run whose latest checkpoint is where its stopping rule ended it (else None)."""
+    ckpt = latest_checkpoint(run_dir)
+    raw = checkpoint_json(ckpt) if ckpt is not None else None
+    return raw.get(STOP_RECORD) if isinstance(raw, dict) else None
 
 
 def train(stage: Stage, dataset: Dataset, run_dir: Path, config: ExperimentConfig, resume: bool = False,
@@ -206,9 +220,19 @@ def train(stage: Stage, dataset: Dataset, run_dir: Path, config: ExperimentConfi
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_factor(s, cfg.warmup_steps, total))
     ema = EMA(model, cfg.ema)
     torch.manual_seed(cfg.seed * 1000 + acc.process_index)  # per-process noise; restored on resume
+    plateau = Plateau.of(cfg)
+    if plateau is not None and stage.evaluate is None:
+        raise ValueError(f"{stage.name}: TrainConfig.stop_patience needs a stage that evaluates (validation data)")
     step = _restore(run_dir, model, ema, opt, sched, acc) if resume else 0
     if resume and acc.is_main_process:
         _trim_metrics(run_dir / METRICS_FILE, step)
+    stopped = stopped_early(run_dir) if resume else None
+    if stopped is not None:  # finished: its stopping rule ended it at its latest checkpoint
+        acc.print(f"{run_dir} stopped early at step {step}: nothing to resume")
+        return {"step": step, "total_steps": total, "seconds": 0.0, "stopped_early": stopped,
+                "prior_encoder_name": config.prior_encoder_name, "preset": config.preset}
+    if plateau is not None and resume:
+        plateau.replay(run_dir / METRICS_FILE)
     ddp_model, opt = acc.prepare(model, opt)
     logger = _Logger(run_dir, acc.is_main_process)
     bar = tqdm(total=total, initial=step, desc=stage.name, disable=not acc.is_main_process, dynamic_ncols=True)
@@ -225,10 +249,15 @@ def train(stage: Stage, dataset: Dataset, run_dir: Path, config: ExperimentConfi
             logger.log(step, scalars)
             bar.set_postfix(loss=f"{scalars['loss']:.4f}", lr=f"{lr:.2e}")
         if stage.evaluate is not None and cfg.eval_every and (step % cfg.eval_every == 0 or step == total):
-            _log_evaluation(acc, model, ema, stage, step, total, logger)
+            if _log_evaluation(acc, model, ema, stage, step, total, logger, plateau) and step < total:
+                stopped = plateau.record(step)
+                _save(acc, run_dir, model, ema, opt, sched, step, config, stage, stopped)
+                acc.print(f"{stage.name}: stopped at step {step} of {total}: {plateau.metric} did not improve "
+                          f"on {plateau.best:.4g} (step {plateau.best_step}) for {plateau.patience} evaluations")
+                break
         if step % cfg.checkpoint_every == 0 or step == total:
             _save(acc, run_dir, model, ema, opt, sched, step, config, stage)
     bar.close()
     logger.close()
-    return {**scalars, "step": step, "total_steps": total, "seconds": time.perf_counter() - t0,
+    return {**scalars, "step": step, "total_steps": total, "seconds": time.perf_counter() - t0, "stopped_early": stopped,
             "prior_encoder_name": config.prior_encoder_name, "preset": config.preset}
