@@ -22,6 +22,10 @@ def test_bench_rollout_times_both_settings_on_the_same_episode(tmp_path: Path, c
     # the cpu preset's history 3 and 6 executed actions: 3 of every 6 steps are read
     assert result["rendered_steps"] == {"every step": 12, "read steps only": 6}
     assert result["same_episode"] is True
+    phases = result["phase_ms_per_step"]
+    assert set(phases) == {"policy", "reset", "physics", "success checks", "observation", "reward", "rest"}
+    assert all(v > 0 for k, v in phases.items() if k != "rest")
+    assert sum(phases.values()) == pytest.approx(ms["read steps only"])  # one repeat: its median is its mean
     assert result["commit"] == git_commit() and result["config"]["out"] == str(out)
 
 

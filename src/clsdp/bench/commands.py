@@ -64,6 +64,8 @@ def rollout_command(argv: list[str]) -> None:
         table.add_row(setting, str(result["rendered_steps"][setting]), f"{ms:.1f}")
     table.add_row("speed-up (every step / read steps only)", "", f"{result['speedup_read_steps_only']:.2f}x")
     table.add_row("same episode", "", str(result["same_episode"]))
+    for phase, ms in result["phase_ms_per_step"].items():
+        table.add_row(f"  read steps only: {phase}", "", f"{ms:.1f}")
     Console().print(table)
     print(json.dumps(result))
 

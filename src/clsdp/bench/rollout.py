@@ -6,6 +6,13 @@ trained team acts differently, so its episodes differ, not its cost per step). E
 the same seed's episode prefix once per setting, alternating, so machine noise hits both alike;
 the figure per setting is the median over repeats, and the speed-up the ratio of the two medians.
 Both settings must give the same episode (`same_episode`), which is why skipping is allowed.
+
+`phase_ms_per_step` splits the "read steps only" setting (what `clsdp eval` runs) into the team's
+`act` (the policies, a chunk every few steps), the episode's reset (spread over its steps; an
+evaluation episode is up to the task's horizon long, this prefix `steps`), ManiSkill's physics
+(`_step_action`), its success checks (`get_info`, which calls the task's `evaluate()`), the
+observation (`get_obs`: the camera renders where they are taken), the reward and the rest (the
+wrappers and the loop's own bookkeeping), summed over the repeats.
 """
 
 from __future__ import annotations
@@ -13,7 +20,10 @@ from __future__ import annotations
 import dataclasses
 import statistics
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import torch
@@ -62,6 +72,41 @@ class RenderCount(gym.Wrapper):
         return out
 
 
+PHASES = {"policy": None, "reset": "reset", "physics": "_step_action", "success checks": "get_info",
+          "observation": "get_obs", "reward": "get_reward"}
+"""Phase -> the method of the unwrapped env it times (the policy: the team's `act`)."""
+
+
+@contextmanager
+def phase_clock(env: gym.Env, team: Team) -> Iterator[dict[str, float]]:
+    """Seconds spent in each of `PHASES` while the block runs (the instances' methods are wrapped, then
+    restored); a phase called inside another (the reset's own observation) counts as the outer one."""
+    seconds = dict.fromkeys(PHASES, 0.0)
+    owners = {phase: env.unwrapped if name else team for phase, name in PHASES.items()}
+    running: list[str] = []
+
+    def timed(phase: str, method: Callable[..., Any]) -> Callable[..., Any]:
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            if running:
+                return method(*args, **kwargs)
+            running.append(phase)
+            start = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                seconds[phase] += time.perf_counter() - start
+                running.pop()
+        return wrapper
+
+    for phase, name in PHASES.items():
+        setattr(owners[phase], name or "act", timed(phase, getattr(owners[phase], name or "act")))
+    try:
+        yield seconds
+    finally:
+        for phase, name in PHASES.items():
+            delattr(owners[phase], name or "act")
+
+
 def untrained_team(method: str, preset: str, num_agents: int, sampler: str, sampler_steps: int) -> Team:
     """`method`'s deployed team for `num_agents` arms with random weights."""
     spec = get_method(method)
@@ -70,9 +115,14 @@ def untrained_team(method: str, preset: str, num_agents: int, sampler: str, samp
     return spec.make_team(policies, num_agents)
 
 
+@contextmanager
+def _no_clock() -> Iterator[dict[str, float]]:
+    yield {}
+
+
 def bench_rollout(args: RolloutBenchArgs) -> dict:
     """{task, method, steps, repeats, median_ms_per_step: {setting: ms}, rendered_steps: {setting: n},
-    speedup_read_steps_only, same_episode}."""
+    speedup_read_steps_only, phase_ms_per_step: {phase: ms}, same_episode}."""
     torch.set_num_threads(1)  # as every evaluation worker
     spec = task_spec(args.task)
     team = untrained_team(args.method, args.preset, spec.num_agents, args.sampler, args.sampler_steps)
@@ -80,23 +130,32 @@ def bench_rollout(args: RolloutBenchArgs) -> dict:
                                global_camera=False))
     samples: dict[str, list[float]] = {name: [] for name in SETTINGS}
     results, rendered = {}, {}
+    phase_s, timed_s = dict.fromkeys(PHASES, 0.0), 0.0
     try:
         for _ in range(args.repeats):
             for name, every_step in SETTINGS.items():
                 settings = RolloutSettings(task=spec.name, make_team=lambda: team, max_steps=args.steps,
                                            camera_hw=(args.camera_size,) * 2, render_every_step=every_step)
                 env.rendered = 0
-                start = time.perf_counter()
-                results[name] = run_episode(env, team, settings, args.seed)
-                samples[name].append(1000 * (time.perf_counter() - start) / args.steps)
+                with phase_clock(env, team) if not every_step else _no_clock() as phases:
+                    start = time.perf_counter()
+                    results[name] = run_episode(env, team, settings, args.seed)
+                    elapsed = time.perf_counter() - start
+                samples[name].append(1000 * elapsed / args.steps)
                 rendered[name] = env.rendered
+                if not every_step:
+                    timed_s += elapsed
+                    phase_s = {p: phase_s[p] + phases[p] for p in PHASES}
     finally:
         env.close()
     medians = {name: statistics.median(v) for name, v in samples.items()}
+    per_step = 1000 / (args.steps * args.repeats)
+    phase_ms = {**{p: per_step * v for p, v in phase_s.items()}, "rest": per_step * (timed_s - sum(phase_s.values()))}
     return {
         "task": spec.name, "method": args.method, "preset": args.preset, "camera_size": args.camera_size,
         "steps": args.steps, "repeats": args.repeats, "sampler": f"{args.sampler} {args.sampler_steps}",
         "median_ms_per_step": medians, "rendered_steps": rendered,
         "speedup_read_steps_only": medians["every step"] / medians["read steps only"],
+        "phase_ms_per_step": phase_ms,
         "same_episode": results["every step"] == results["read steps only"],
     }
