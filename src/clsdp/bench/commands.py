@@ -136,7 +136,8 @@ def step_command(argv: list[str]) -> None:
     table.add_row("samples / s", *(f"{s['samples_per_s']:.1f}" for s in sides.values()),
                   *([f"{result['speedup']['step']:.2f}x"] if "speedup" in result else []))
     table.add_row("prepare_data s", *(f"{s['prepare_data_s']:.1f}" for s in sides.values()),
-                  *([f"{result['speedup']['prepare_data'] or 0:.2f}x"] if "speedup" in result else []))
+                  *([f"{result['speedup']['prepare_data']:.2f}x" if result["speedup"]["prepare_data"] else "-"]
+                    if "speedup" in result else []))
     Console().print(table)
     print(json.dumps(result))
 
