@@ -25,6 +25,21 @@ def test_zero_episodes_is_refused_before_loading(tmp_path: Path) -> None:
     assert "episodes must be >= 1, got 0" in message and not out.exists()
 
 
+@pytest.mark.parametrize(("argv", "expected"), [
+    (["--max-steps", "0"], "--max-steps must be >= 1, got 0"),  # was: the task's whole horizon
+    (["--max-steps", "-4"], "--max-steps must be >= 1, got -4"),  # was: refused after the episode
+    (["--num-inference-steps", "0"], "--num-inference-steps must be >= 1, got 0"),  # was: DDIM-10, recorded as 0
+    (["--workers", "0"], "--workers must be >= 1, got 0"),
+    (["--sampler", "ddim10"], "--sampler must be ddpm or ddim, got 'ddim10'"),
+    (["--video-episodes", "5"], "--video-episodes [5] are not among this run's 2 episodes (0..1)"),  # was: IndexError
+])
+def test_values_that_would_run_something_else_are_refused_before_loading(argv: list[str], expected: str,
+                                                                          tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    message = _error(["--checkpoint", str(tmp_path / "no_run"), "--episodes", "2", *argv, "--out", str(out)])
+    assert expected in message and not out.exists() and not list(tmp_path.iterdir())  # no journal left either
+
+
 def test_a_camera_size_other_than_the_demos_is_refused(run_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "r.json"
     message = _error(["--checkpoint", str(run_root), "--episodes", "1", "--camera-height", "240", "--camera-width",

@@ -68,8 +68,7 @@ class EvalArgs:
 
 def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     """Evaluate and write the results file; return (path, results)."""
-    if args.episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {args.episodes}")
+    _check_args(args)
     spec = task_spec(args.task)
     method = get_method(args.method)
     loader = TeamLoader(args.checkpoint, method.name, spec.num_agents,
@@ -101,6 +100,19 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     save_results(results, out)
     journal.remove()
     return out, results
+
+
+def _check_args(args: EvalArgs) -> None:
+    """Refuse values that would run something other than asked, before any work starts."""
+    for name in ("episodes", "workers", "max_steps", "num_inference_steps"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+    if args.sampler not in (None, "ddpm", "ddim"):
+        raise ValueError(f"--sampler must be ddpm or ddim, got {args.sampler!r}")
+    outside = [i for i in args.video_episodes if not 0 <= i < args.episodes]
+    if outside:
+        raise ValueError(f"--video-episodes {outside} are not among this run's {args.episodes} episodes (0..{args.episodes - 1})")
 
 
 def _episodes_resuming(journal: EvalJournal, settings: RolloutSettings, seeds: list[int], workers: int) -> list[Episode]:
