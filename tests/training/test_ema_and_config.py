@@ -1,5 +1,7 @@
 """EMA swap-in/restore, and the presets' JSON round-trip and honest encoder names."""
 
+import re
+
 import pytest
 import torch
 
@@ -61,3 +63,24 @@ def test_overrides_change_dotted_fields_and_name_bad_ones() -> None:
         apply_overrides(cpu_preset(), ["stage2.lr"])
     with pytest.raises(ValueError, match="n_action_steps"):  # the configs' own checks still run
         apply_overrides(cpu_preset(), ["action_expert.dims.n_action_steps=9", "contextualizer.dims.n_action_steps=9"])
+
+
+@pytest.mark.parametrize(("override", "expected"), [
+    ("action_expert.diffusion.prediction_type=bogus", "takes one of 'epsilon', 'sample', not 'bogus'"),  # was: trained
+    ("stage2.lr=abc", "stage2.lr takes a number, not 'abc'"),  # was: a TypeError traceback
+    ("stage2.ema.power=abc", "stage2.ema.power takes a number, not 'abc'"),  # was: a traceback after training began
+    ("stage2.steps=1.5", "stage2.steps takes an integer, not 1.5"),
+    ("stage2.cache_images=1", "stage2.cache_images takes true or false, not 1"),
+])
+def test_an_override_of_the_wrong_type_or_choice_is_refused_naming_the_field(override: str, expected: str) -> None:
+    from clsdp.config import apply_overrides, cpu_preset
+
+    with pytest.raises(ValueError, match=re.escape(expected)):
+        apply_overrides(cpu_preset(), [override])
+
+
+def test_an_override_of_an_optional_field_takes_null_and_its_type() -> None:
+    from clsdp.config import apply_overrides, cpu_preset
+
+    cfg = apply_overrides(cpu_preset(), ["stage2.epochs=null", "stage1.epochs=3"])
+    assert cfg.stage2.epochs is None and cfg.stage1.epochs == 3

@@ -95,7 +95,56 @@ def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentCo
             node[leaf] = json.loads(raw)
         except json.JSONDecodeError:
             node[leaf] = raw
-    return from_dict(data)
+        expected = _field_type(ExperimentConfig, [*parents, leaf])
+        if not _fits(expected, node[leaf]):
+            raise ValueError(f"override {item!r}: {path} takes {_describe(expected)}, not {node[leaf]!r}")
+    try:
+        return from_dict(data)
+    except (TypeError, ValueError) as error:  # a config's own validation of the combined values
+        raise ValueError(f"override {' '.join(overrides)}: {error}") from None
+
+
+def _field_type(tp: Any, path: list[str]) -> Any:
+    """The annotated type of the field at dotted `path` below dataclass `tp` (the first dataclass of a union)."""
+    for key in path:
+        tp = typing.get_type_hints(tp)[key]
+        if not dataclasses.is_dataclass(tp):
+            tp = next((a for a in typing.get_args(tp) if dataclasses.is_dataclass(a)), tp)
+    return tp
+
+
+def _fits(tp: Any, value: Any) -> bool:
+    """Whether a JSON value is of annotated type `tp` (scalars, literals, optionals, tuples; others pass)."""
+    origin = typing.get_origin(tp)
+    if origin is typing.Literal:
+        return value in typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        return any(_fits(arg, value) for arg in typing.get_args(tp))
+    if origin is tuple:
+        return isinstance(value, list)
+    if tp is type(None):
+        return value is None
+    if tp is bool:
+        return isinstance(value, bool)
+    if tp is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if tp is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if tp is str:
+        return isinstance(value, str)
+    return True
+
+
+def _describe(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a) for a in typing.get_args(tp))
+    if origin is tuple:
+        return "a list"
+    names = {type(None): "null", bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+    return names.get(tp, getattr(tp, "__name__", str(tp)))
 
 
 def config_differences(trained: ExperimentConfig, wanted: ExperimentConfig, sections: typing.Iterable[str],
