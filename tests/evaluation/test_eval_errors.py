@@ -81,3 +81,20 @@ def test_an_exported_team_without_recorded_cameras_is_checked_against_its_manife
     (copy / DEPLOYMENT_MANIFEST).write_text(json.dumps({CAMERA_HW: [12, 16]}))
     message = _error(["--checkpoint", str(copy), "--episodes", "1", "--out", str(tmp_path / "r.json")])
     assert "camera 240x320" in message and "12x16 demo cameras" in message
+
+
+def test_a_team_trained_on_another_task_is_refused(run_root: Path, tmp_path: Path) -> None:
+    """PlaceFood has LiftBarrier's two arms: only the task recorded in the checkpoints tells them apart."""
+    out = tmp_path / "r.json"
+    message = _error(["--task", "PlaceFood", "--checkpoint", str(run_root), "--episodes", "1", "--camera-height", "12",
+                      "--camera-width", "16", "--out", str(out)])
+    assert "--task PlaceFood: the policies of" in message and "were trained on LiftBarrier demos" in message
+    assert not out.exists()
+
+
+def test_the_shipped_team_records_its_task() -> None:
+    from clsdp.methods import get_method
+    from clsdp.runs.team import trained_task
+
+    shipped = Path(__file__).resolve().parents[2] / "pretrained" / "LiftBarrier_clsdp"
+    assert trained_task(shipped, get_method("clsdp"), 2) == "LiftBarrier-rf"

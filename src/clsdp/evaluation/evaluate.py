@@ -28,7 +28,7 @@ from clsdp.evaluation.rollout import RolloutSettings, evaluate
 from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, get_method
 from clsdp.models.action_expert import LatentFrom
 from clsdp.provenance import args_config, git_commit, package_tree
-from clsdp.runs.team import TeamLoader, check_camera
+from clsdp.runs.team import TeamLoader, check_camera, check_task
 from clsdp.seeds import SeedSplit, split_seeds
 
 
@@ -82,6 +82,7 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
         video_dir=out.parent / "videos" / out.stem if args.video_episodes else None,
         video_seeds=tuple(seeds[i] for i in args.video_episodes),
     )
+    check_task(args.checkpoint, method, spec.num_agents, spec.name)
     check_camera(args.checkpoint, method, spec.num_agents, (args.camera_height, args.camera_width))
     info = loader.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
     config, commit = args_config(args), git_commit()

@@ -56,6 +56,8 @@ def policy_run_dirs(root: Path, spec: MethodSpec, num_agents: int) -> list[Path]
 
 CAMERA_HW = "camera_hw"
 """Checkpoint config (and deployment manifest) entry: [height, width] of the demo cameras the policy was trained on."""
+TRAINED_TASK = "task"
+"""Checkpoint config (and deployment manifest) entry: the gym id of the task whose demos the policy was trained on."""
 DATASET_FINGERPRINT = "dataset_fingerprint"
 """Checkpoint config entry: `DatasetStore.fingerprint` of the dataset the stage was trained on."""
 DEPLOYMENT_MANIFEST = "deployment.json"

@@ -13,6 +13,7 @@ from typing import Any
 
 from clsdp.config import to_dict
 from clsdp.constants import ACTION_DIM
+from clsdp.envs.registry import task_spec
 from clsdp.methods import DeploySettings, MethodSpec, get_method
 from clsdp.methods.team import Team
 from clsdp.models.policy import ChunkedPolicy
@@ -23,7 +24,7 @@ from clsdp.runs.checkpoints import (
     load_stage_model,
     read_checkpoint_config,
 )
-from clsdp.runs.layout import CAMERA_HW, DATASET_FINGERPRINT, DEPLOYMENT_MANIFEST, policy_run_dirs
+from clsdp.runs.layout import CAMERA_HW, DATASET_FINGERPRINT, DEPLOYMENT_MANIFEST, TRAINED_TASK, policy_run_dirs
 
 
 def load_policies(run_root: Path, spec: MethodSpec, num_agents: int, settings: DeploySettings = DeploySettings(),
@@ -74,6 +75,24 @@ def trained_camera_hw(run_root: Path, spec: MethodSpec, num_agents: int) -> tupl
     if hw is None and manifest.is_file():
         hw = json.loads(manifest.read_text()).get(CAMERA_HW)
     return None if hw is None else tuple(hw)
+
+
+def trained_task(run_root: Path, spec: MethodSpec, num_agents: int) -> str | None:
+    """The gym id of the task the run's policies were trained on (all must agree; an exported team's
+    manifest when its checkpoints do not record it), or None for runs trained before the entry existed."""
+    task = _recorded(run_root, spec, num_agents, TRAINED_TASK, "tasks")
+    manifest = Path(run_root) / DEPLOYMENT_MANIFEST
+    if task is None and manifest.is_file():
+        task = json.loads(manifest.read_text()).get(TRAINED_TASK)
+    return task
+
+
+def check_task(run_root: Path, spec: MethodSpec, num_agents: int, task: str) -> None:
+    """Refuse to deploy a team on another task than the one whose demos it was trained on."""
+    trained = trained_task(run_root, spec, num_agents)
+    if trained is not None and task_spec(trained).name != task_spec(task).name:
+        raise ValueError(f"--task {task_spec(task).name}: the policies of {run_root} were trained on "
+                         f"{task_spec(trained).name} demos")
 
 
 def trained_dataset_fingerprint(run_root: Path, spec: MethodSpec, num_agents: int) -> str | None:

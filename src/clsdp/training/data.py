@@ -25,7 +25,7 @@ from clsdp.data.dataset import Split
 from clsdp.data.windows import RecordedWindows, WindowSource
 from clsdp.methods.spec import DataView
 from clsdp.normalizer import Normalizer
-from clsdp.runs.layout import CAMERA_HW, DATASET_FINGERPRINT
+from clsdp.runs.layout import CAMERA_HW, DATASET_FINGERPRINT, TRAINED_TASK
 from clsdp.training.synthetic import SyntheticWindows
 
 
@@ -86,7 +86,7 @@ def open_training_data(path: Path | None, view: DataView, agent: int | None, dim
     val = view.open(source, agent, "val")[0] if "val" in source.splits() else None
     store = None if path is None else train.store
     provenance = {} if store is None else {CAMERA_HW: list(store.meta.source_image_hw),
-                                           DATASET_FINGERPRINT: store.fingerprint}
+                                           DATASET_FINGERPRINT: store.fingerprint, TRAINED_TASK: store.meta.env_id}
     return TrainingData(train, val, normalizer, provenance)
 
 
