@@ -75,6 +75,7 @@ def quickstart(args: QuickstartArgs) -> dict[str, Path]:
         task=spec.name, checkpoint=runs, method=method.name, episodes=args.eval_episodes, workers=args.workers,
         sampler="ddim", num_inference_steps=args.ddim_steps, camera_height=args.camera_size,
         camera_width=args.camera_size, out=args.out / "results" / f"{spec.name}_{method.name}.json", video_episodes=(0,),
+        overwrite=True,  # a re-run evaluates its (resumed) runs again
     ))
     timings["evaluation"] = time.perf_counter() - start - sum(timings.values())
     report = args.out / "report"
@@ -96,7 +97,7 @@ def evaluate_pretrained(folder: Path, task: str, args: QuickstartArgs) -> Path:
     path, results = run_evaluation(EvalArgs(
         task=task, checkpoint=folder, method=manifest["method"], episodes=args.pretrained_episodes,
         workers=args.workers, camera_height=height, camera_width=width,
-        out=args.out / "pretrained" / f"{task}_{manifest['method']}.json", video_episodes=(0,),
+        out=args.out / "pretrained" / f"{task}_{manifest['method']}.json", video_episodes=(0,), overwrite=True,
     ))
     wins = sum(e.success_once for e in results.episodes)
     print(f"shipped {results.method_label} team ({folder}): {wins}/{len(results.episodes)} held-out episodes "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -98,3 +99,14 @@ def test_the_shipped_team_records_its_task() -> None:
 
     shipped = Path(__file__).resolve().parents[2] / "pretrained" / "LiftBarrier_clsdp"
     assert trained_task(shipped, get_method("clsdp"), 2) == "LiftBarrier-rf"
+
+
+def test_an_existing_results_file_is_kept_unless_overwrite(run_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    out.write_text("{}")
+    message = _error(["--checkpoint", str(run_root), "--episodes", "1", "--camera-height", "12", "--camera-width", "16",
+                      "--max-steps", "2", "--out", str(out)])
+    assert f"{out} exists (an earlier evaluation's results): --overwrite" in message and out.read_text() == "{}"
+    main(["eval", "--task", "LiftBarrier", "--method", "wo_cls", "--checkpoint", str(run_root), "--episodes", "1",
+          "--camera-height", "12", "--camera-width", "16", "--max-steps", "2", "--out", str(out), "--overwrite"])
+    assert json.loads(out.read_text())["episodes"]

@@ -101,6 +101,6 @@ def test_a_team_reports_its_dataset_and_refuses_agents_trained_on_different_demo
     trained = read_checkpoint_config(latest_checkpoint(run / "agent0" / "action-expert"))[0]
     assert info["trained_config"] == to_dict(trained) and info["trained_config"]["method"] == "wo_cls"
     main(["train", "action-expert", "--method", "wo_cls", *FAST[2:], "--agent", "1", "--out", str(run),
-          "--dataset", str(stores["b"]), "--steps", "2"])
+          "--dataset", str(stores["b"]), "--steps", "2", "--overwrite"])
     with pytest.raises(ValueError, match=r"run: the policies were trained on different datasets"):
         trained_dataset_fingerprint(run, get_method("wo_cls"), 2)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -37,6 +38,20 @@ def _broken(dataset: Path, tmp_path: Path, remove: str) -> Path:
 def test_the_fixture_dataset_trains(dataset: Path, tmp_path: Path) -> None:
     main(["train", "action-expert", *FAST, "--dataset", str(dataset), "--out", str(tmp_path / "run")])
     assert (tmp_path / "run" / "agent0" / "action-expert" / "checkpoints" / "step_00000001").is_dir()
+
+
+def test_a_folder_that_holds_a_run_needs_resume_or_overwrite(dataset: Path, tmp_path: Path) -> None:
+    """A 1-step run into a 2-step run's folder kept the old step 2 (the one deployed) and logged steps 1, 2, 1."""
+    run, stage = tmp_path / "run", tmp_path / "run" / "agent0" / "action-expert"
+    argv = ["train", "action-expert", *FAST, "--dataset", str(dataset), "--out", str(run)]
+    main([*argv, "--steps", "2"])
+    message = train_error(argv)
+    assert f"{stage} holds a run: --resume to continue it, or --overwrite" in message
+    assert (stage / "checkpoints" / "step_00000002").is_dir()  # refused: nothing touched
+    main([*argv, "--overwrite"])
+    assert sorted(p.name for p in (stage / "checkpoints").iterdir()) == ["step_00000001"]
+    assert {json.loads(line)["step"] for line in (stage / "metrics.jsonl").read_text().splitlines()} == {1}
+    assert "give one" in train_error([*argv, "--overwrite", "--resume"])
 
 
 @pytest.mark.parametrize("array", ["data/qpos", "data/action", "data/rgb/panda-0"])

@@ -121,7 +121,7 @@ def eval_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths) -> Job:
     recipe, size = config.recipe(step.task), str(config.camera_size)
     argv = ["eval", "--task", step.task, "--method", step.method, "--checkpoint", str(paths.run_root(step.task, step.method)),
             "--episodes", str(recipe.eval_episodes), "--workers", str(config.workers), "--camera-height", size,
-            "--camera-width", size, "--seed-split", config.seed_split,
+            "--camera-width", size, "--seed-split", config.seed_split, "--overwrite",  # the plan chose to (re)make it
             "--out", str(paths.results_file(step.task, step.method))]
     if recipe.horizon is not None:
         argv += ["--max-steps", str(recipe.horizon)]

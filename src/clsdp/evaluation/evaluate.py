@@ -64,6 +64,8 @@ class EvalArgs:
     """Results file (default results/<task>_<method>.json)."""
     video_episodes: tuple[int, ...] = ()
     """Indices (into this run's seeds) of the episodes to save as mp4."""
+    overwrite: bool = False
+    """Replace an existing results file at --out (without it, one is refused, as `clsdp data build` does)."""
 
 
 def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
@@ -76,6 +78,8 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     seeds = split_seeds(args.seed_split, args.episodes, args.seed_offset)
     instruction_split = args.instruction_split or ("train" if args.seed_split == "demo" else "heldout")
     out = args.out or Path("results") / f"{spec.name}_{args.method}.json"
+    if out.exists() and not args.overwrite:
+        raise ValueError(f"{out} exists (an earlier evaluation's results): --overwrite to replace it, or another --out")
     settings = RolloutSettings(
         task=spec.name, make_team=loader, camera_hw=(args.camera_height, args.camera_width),
         instruction_split=instruction_split, max_steps=args.max_steps,

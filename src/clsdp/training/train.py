@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
@@ -36,7 +37,7 @@ from clsdp.methods.spec import DataView
 from clsdp.runs.checkpoints import check_compatible, checkpoint_entry, read_checkpoint_config
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint, stage_run_dir
 from clsdp.training.data import TrainingData, dataset_num_agents, dataset_object_pose_dim, open_training_data
-from clsdp.training.loop import Stage, make_accelerator, train
+from clsdp.training.loop import METRICS_FILE, Stage, make_accelerator, train
 from clsdp.training.stages import build_stage
 from clsdp.training.validation import ValidationData, make_evaluator
 
@@ -79,6 +80,9 @@ class TrainJob:
     num_workers: int | None = None
     resume: bool = False
     """Continue from the latest checkpoint of the run (same step, lr, beta, RNG, batch order)."""
+    overwrite: bool = False
+    """Delete a run already in the stage's folder and train it again from step 0 (without this or
+    --resume, a folder that holds a run is refused)."""
     contextualizer_run: Path | None = None
     """Run root holding the previous stage's checkpoints (CLS-DP's contextualizer; default: --out)."""
     override: tuple[str, ...] = ()
@@ -214,4 +218,23 @@ def run_training(job: TrainJob, accelerator: Accelerator | None = None) -> list[
     cfg = experiment_config(job, spec, num_agents, object_pose_dim)
     agents = _agents(job, spec, num_agents)
     acc = accelerator or make_accelerator()
+    _clear_or_refuse_used_folders(job, spec, agents, acc)
     return [train_one(job, spec, cfg, agent, acc) for agent in agents]
+
+
+def _clear_or_refuse_used_folders(job: TrainJob, spec: MethodSpec, agents: list[int | None], acc: Accelerator) -> None:
+    """Without --resume, a stage folder that holds a run (checkpoints or logged steps) is deleted with
+    --overwrite and refused otherwise, for every agent before any trains: a new run must not mix its
+    checkpoints and metrics with an old one's."""
+    if job.resume and job.overwrite:
+        raise TrainError("--resume continues the run and --overwrite deletes it: give one")
+    if job.resume:
+        return
+    used = [d for d in (stage_run_dir(job.out, spec, job.stage, a) for a in agents)
+            if latest_checkpoint(d) is not None or (d / METRICS_FILE).is_file()]
+    if used and not job.overwrite:
+        raise TrainError(f"{used[0]} holds a run: --resume to continue it, or --overwrite to delete it and train again")
+    if used and acc.is_main_process:
+        for run_dir in used:
+            shutil.rmtree(run_dir)
+    acc.wait_for_everyone()
