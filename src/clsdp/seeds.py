@@ -20,6 +20,11 @@ SEED_SPLITS: tuple[SeedSplit, ...] = ("eval", "val", "demo")
 choices); `demo`: the seeds demos are recorded on (a diagnostic on training scenes)."""
 
 
+def split_of_seed(seed: int) -> SeedSplit:
+    """The split a seed belongs to."""
+    return "demo" if seed < VAL_SEED_START else "val" if seed < EVAL_SEED_START else "eval"
+
+
 def check_demo_seeds(start: int, count: int) -> None:
     """Raise ValueError if demo seeds start .. start+count-1 reach into the validation seeds."""
     if start < 0 or start + count > VAL_SEED_START:

@@ -268,10 +268,29 @@ def test_first_steps_are_validated(tmp_path: Path) -> None:
         load_results(_write(tmp_path / "b.json", data))
 
 
-def test_report_refuses_training_seed_results(tmp_path: Path) -> None:
-    _write(tmp_path / "r" / "a.json", {**_results("LiftBarrier", "dp", 1, 2), "seed_split": "demo"})
+def test_report_refuses_training_seed_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = _results("LiftBarrier", "dp", 1, 2)
+    episodes = [{**e, "seed": e["seed"] - EVAL_SEED_START} for e in data["episodes"]]
+    _write(tmp_path / "r" / "a.json", {**data, "seed_split": "demo", "episodes": episodes})
     with pytest.raises(SystemExit):
         run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    assert "evaluated on the demo (training) seeds" in capsys.readouterr().err
+    assert not (tmp_path / "out.md").exists()
+
+
+def test_an_episode_seed_outside_the_files_split_is_refused_on_load(tmp_path: Path) -> None:
+    """A held-out file with a seed from the demo range (a training scene) is not held out."""
+    data = _results("LiftBarrier", "dp", 1, 3)
+    data["episodes"][2]["seed"] = 17
+    with pytest.raises(ResultsFileError, match=r"episodes\[2\]\.seed: 17 is a demo seed, but the file's seed_split is 'eval'"):
+        load_results(_write(tmp_path / "a.json", data))
+
+
+def test_report_refuses_an_unknown_method(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _write(tmp_path / "r" / "a.json", _results("LiftBarrier", "my_dp", 1, 2))
+    with pytest.raises(SystemExit):
+        run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    assert "method 'my_dp' is not a registered method" in capsys.readouterr().err
     assert not (tmp_path / "out.md").exists()
 
 

@@ -235,7 +235,10 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
     by_method: dict[str, dict[str, tuple[str, EvalResults]]] = {}
     split_file, split_of = loaded[0]
     for path, results in loaded:
-        if results.method in METHODS and METHODS[results.method].diagnostic:
+        if results.method not in METHODS:
+            raise ReportError(f"{path}: method {results.method!r} is not a registered method "
+                              f"(one of {', '.join(METHODS)})")
+        if METHODS[results.method].diagnostic:
             raise ReportError(f"{path}: method {results.method!r} reads privileged simulator state (a diagnostic); "
                               "it does not belong in the tables")
         if results.seed_split == "demo":

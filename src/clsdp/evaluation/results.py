@@ -23,7 +23,7 @@ from typing import Any
 
 from clsdp.atomic import atomic_write
 from clsdp.envs.registry import TASK_SPECS
-from clsdp.seeds import SEED_SPLITS
+from clsdp.seeds import SEED_SPLITS, split_of_seed
 
 SCHEMA = "clsdp.eval/2"
 SCHEMA_V1 = "clsdp.eval/1"
@@ -186,6 +186,11 @@ def _parse_results(data: Any) -> EvalResults:
         raise _FieldError("episodes: empty")
     episodes = tuple(_parse_episode(e, f"episodes[{i}]", v1) for i, e in enumerate(top["episodes"]))
     seeds = [e.seed for e in episodes]
+    split = top.get("seed_split", "eval")
+    outside = next((i for i, seed in enumerate(seeds) if split_of_seed(seed) != split), None)
+    if outside is not None:
+        raise _FieldError(f"episodes[{outside}].seed: {seeds[outside]} is a {split_of_seed(seeds[outside])} seed, "
+                          f"but the file's seed_split is {split!r}")
     if len(set(seeds)) != len(seeds):
         duplicate = next(s for s in seeds if seeds.count(s) > 1)
         raise _FieldError(f"episodes: seed {duplicate} appears more than once")
