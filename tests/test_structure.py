@@ -17,7 +17,7 @@ from clsdp.methods import METHODS
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "clsdp"
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("constants", "atomic", "seeds", "provenance", "workers"),
+    ("constants", "atomic", "locks", "seeds", "provenance", "workers"),
     ("config", "normalizer", "geometry"),
     ("data", "envs"),
     ("models", "experts"),

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from clsdp.cli import main
+from clsdp.locks import writing
 from clsdp.runs.layout import EMA_FILE, latest_checkpoint
 
 
@@ -110,3 +111,12 @@ def test_an_existing_results_file_is_kept_unless_overwrite(run_root: Path, tmp_p
     main(["eval", "--task", "LiftBarrier", "--method", "wo_cls", "--checkpoint", str(run_root), "--episodes", "1",
           "--camera-height", "12", "--camera-width", "16", "--max-steps", "2", "--out", str(out), "--overwrite"])
     assert json.loads(out.read_text())["episodes"]
+
+
+def test_an_evaluation_into_a_results_file_being_written_is_refused(run_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    with writing(out):
+        message = _error(["--checkpoint", str(run_root), "--episodes", "1", "--camera-height", "12", "--camera-width",
+                          "16", "--max-steps", "2", "--out", str(out)])
+    assert f"{out} is being written by another process" in message
+    assert list(tmp_path.iterdir()) == []

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import fcntl
 import json
 import os
 import shlex
@@ -39,6 +38,7 @@ from clsdp.benchmark.steps import BenchmarkPaths, Step, geometry_methods
 from clsdp.benchmark.timeline import Timeline
 from clsdp.evaluation.report import ReportError, make_report
 from clsdp.evaluation.results import ResultsFileError, load_results, save_results
+from clsdp.locks import OutputInUse, writing
 from clsdp.provenance import PROGRAM, git_commit
 from clsdp.runs.layout import stage_run_dir
 from clsdp.training.loop import METRICS_FILE
@@ -259,10 +259,10 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 def _lock(paths: BenchmarkPaths) -> Iterator[None]:
     """One runner per output folder at a time."""
     paths.output_root.mkdir(parents=True, exist_ok=True)
-    with open(paths.output_root / "benchmark.lock", "w") as f:
+    with contextlib.ExitStack() as stack:
         try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+            stack.enter_context(writing(paths.output_root, paths.output_root / "benchmark.lock"))
+        except OutputInUse:
             raise BenchmarkError(f"another `{PROGRAM} benchmark` is running on {paths.output_root}") from None
         yield
 

@@ -21,11 +21,12 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
-from clsdp.envs.registry import task_spec
+from clsdp.envs.registry import TaskSpec, task_spec
 from clsdp.evaluation.journal import EvalJournal, journal_path, weights_identity
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.evaluation.rollout import RolloutSettings, evaluate
-from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, get_method
+from clsdp.locks import writing
+from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, MethodSpec, get_method
 from clsdp.models.action_expert import LatentFrom
 from clsdp.provenance import args_config, git_commit, package_tree
 from clsdp.runs.team import TeamLoader, check_camera, check_task
@@ -78,6 +79,12 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     seeds = split_seeds(args.seed_split, args.episodes, args.seed_offset)
     instruction_split = args.instruction_split or ("train" if args.seed_split == "demo" else "heldout")
     out = args.out or Path("results") / f"{spec.name}_{args.method}.json"
+    with writing(out):  # one evaluation per results file (and its journal) at a time
+        return _evaluate(args, spec, method, loader, seeds, instruction_split, out)
+
+
+def _evaluate(args: EvalArgs, spec: TaskSpec, method: MethodSpec, loader: TeamLoader, seeds: list[int],
+              instruction_split: str, out: Path) -> tuple[Path, EvalResults]:
     if out.exists() and not args.overwrite:
         raise ValueError(f"{out} exists (an earlier evaluation's results): --overwrite to replace it, or another --out")
     settings = RolloutSettings(

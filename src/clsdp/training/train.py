@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import shutil
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
@@ -32,6 +33,7 @@ from accelerate import Accelerator
 
 from clsdp.atomic import atomic_write
 from clsdp.config import PRESETS, ExperimentConfig, PresetName, apply_overrides, describe_differences
+from clsdp.locks import writing
 from clsdp.methods import DEFAULT_METHOD, MethodName, MethodSpec, StageName, configure, get_method
 from clsdp.methods.spec import DataView
 from clsdp.runs.checkpoints import check_compatible, checkpoint_entry, read_checkpoint_config
@@ -218,8 +220,12 @@ def run_training(job: TrainJob, accelerator: Accelerator | None = None) -> list[
     cfg = experiment_config(job, spec, num_agents, object_pose_dim)
     agents = _agents(job, spec, num_agents)
     acc = accelerator or make_accelerator()
-    _clear_or_refuse_used_folders(job, spec, agents, acc)
-    return [train_one(job, spec, cfg, agent, acc) for agent in agents]
+    with ExitStack() as held:
+        if acc.is_main_process:  # one writer per stage folder; a DDP job's processes are that one writer
+            for agent in agents:
+                held.enter_context(writing(stage_run_dir(job.out, spec, job.stage, agent)))
+        _clear_or_refuse_used_folders(job, spec, agents, acc)
+        return [train_one(job, spec, cfg, agent, acc) for agent in agents]
 
 
 def _clear_or_refuse_used_folders(job: TrainJob, spec: MethodSpec, agents: list[int | None], acc: Accelerator) -> None:

@@ -1,0 +1,31 @@
+"""One writer per output: a second writer of a run folder or results file fails at once, naming it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from clsdp.cli import main
+from clsdp.locks import OutputInUse, lock_file_of, writing
+
+
+def test_a_second_writer_is_refused_until_the_first_ends(tmp_path: Path) -> None:
+    out = tmp_path / "results.json"
+    with writing(out):
+        with pytest.raises(OutputInUse, match=f"{out} is being written by another process"):
+            with writing(out):
+                pass
+    with writing(out):  # released
+        pass
+    assert not lock_file_of(out).is_relative_to(tmp_path) and list(tmp_path.iterdir()) == []
+
+
+def test_a_training_into_a_folder_being_written_is_refused(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    argv = ["train", "action-expert", "--method", "wo_cls", "--synthetic", "--synthetic-samples", "8", "--agent", "0",
+            "--steps", "1", "--batch-size", "2", "--out", str(run)]
+    with writing(run / "agent0" / "action-expert"):
+        with pytest.raises(SystemExit, match="agent0/action-expert is being written by another process"):
+            main(argv)
+    assert not (run / "agent0" / "action-expert" / "checkpoints").exists()
