@@ -39,3 +39,13 @@ def atomic_write_outputs(out: Path, files: dict[str, str | bytes]) -> None:
     file is rendered before the first is written, so bad input leaves none behind."""
     for suffix, data in files.items():
         atomic_write(out.with_name(out.name + suffix), data)
+
+
+def check_output_folder(path: Path, flag: str) -> None:
+    """Raise ValueError when `path` (or a folder above it) is an existing file: a command's output
+    folder given as `flag` (e.g. `--out`) could not be made there."""
+    for part in (Path(path), *Path(path).parents):
+        if part.exists():
+            if not part.is_dir():
+                raise ValueError(f"{flag} {path}: {part} is a file, not a folder")
+            return

@@ -38,6 +38,14 @@ def test_bad_option_is_one_error_line_naming_the_field(tmp_path: Path, field: st
     assert not out.exists()
 
 
+def test_an_out_that_is_a_file_is_one_error_line(tmp_path: Path) -> None:
+    out = tmp_path / "demos"
+    out.write_text("not a folder")
+    with pytest.raises(SystemExit, match=f"^clsdp demos: error: --out {out}/LiftBarrier: {out} is a file, not a folder$"):
+        main([*BASE, "--out", str(out)])
+    assert out.read_text() == "not a folder"
+
+
 def _clsdp_demos(options: list[str], out: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     """The installed `clsdp` as a user runs it; a hang fails the test through the timeout."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", **(env or {})}

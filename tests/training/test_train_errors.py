@@ -54,6 +54,13 @@ def test_a_folder_that_holds_a_run_needs_resume_or_overwrite(dataset: Path, tmp_
     assert "give one" in train_error([*argv, "--overwrite", "--resume"])
 
 
+def test_an_out_that_is_a_file_is_named(dataset: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    out.write_text("not a folder")
+    message = train_error(["train", "action-expert", *FAST, "--dataset", str(dataset), "--out", str(out)])
+    assert f"--out {out}: {out} is a file, not a folder" in message and out.read_text() == "not a folder"
+
+
 @pytest.mark.parametrize("array", ["data/qpos", "data/action", "data/rgb/panda-0"])
 def test_a_missing_array_is_named(dataset: Path, tmp_path: Path, array: str) -> None:
     broken = _broken(dataset, tmp_path, array)

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
-from clsdp.atomic import atomic_write
+from clsdp.atomic import atomic_write, check_output_folder
 from clsdp.envs.registry import task_spec
 from clsdp.seeds import check_demo_seeds
 from clsdp.workers import run_in_workers
@@ -60,6 +60,7 @@ class DemoConfig:
         command's one error line.
         """
         task_spec(self.task)  # KeyError naming the task and the known ones
+        check_output_folder(self.task_dir, "--out")
         for name in ("num", "workers", "camera_height", "camera_width"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")

@@ -31,7 +31,7 @@ import torch
 import tyro
 from accelerate import Accelerator
 
-from clsdp.atomic import atomic_write
+from clsdp.atomic import atomic_write, check_output_folder
 from clsdp.config import PRESETS, ExperimentConfig, PresetName, apply_overrides, describe_differences
 from clsdp.locks import writing
 from clsdp.methods import DEFAULT_METHOD, MethodName, MethodSpec, StageName, configure, get_method
@@ -205,6 +205,7 @@ def run_training(job: TrainJob, accelerator: Accelerator | None = None) -> list[
     spec = get_method(job.method)
     if job.stage not in spec.stages:
         raise TrainError(f"method {spec.name!r} has no {job.stage} stage; it trains only {' and '.join(spec.stages)}")
+    check_output_folder(job.out, "--out")
     if job.preset not in PRESETS:
         raise TrainError(f"preset {job.preset!r}: choose one of {', '.join(PRESETS)}")
     if job.synthetic:
