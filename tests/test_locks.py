@@ -1,4 +1,5 @@
-"""One writer per output: a second writer of a run folder or results file fails at once, naming it."""
+"""One writer per output (a second writer of a run folder or results file fails at once, naming it), and
+Ctrl-C ends a writing command with one line that says how to resume."""
 
 from __future__ import annotations
 
@@ -29,3 +30,22 @@ def test_a_training_into_a_folder_being_written_is_refused(tmp_path: Path) -> No
         with pytest.raises(SystemExit, match="agent0/action-expert is being written by another process"):
             main(argv)
     assert not (run / "agent0" / "action-expert" / "checkpoints").exists()
+
+
+@pytest.mark.parametrize(("command", "module", "function", "says"), [
+    ("train", "clsdp.training.commands", "run_training", "clsdp train: interrupted; its checkpoints are kept"),
+    ("eval", "clsdp.evaluation.commands", "run_evaluation", "clsdp eval: interrupted; its journal keeps"),
+])
+def test_ctrl_c_ends_the_command_with_one_line(command: str, module: str, function: str, says: str,
+                                               monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import importlib
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(importlib.import_module(module), function, interrupted)
+    argv = {"train": ["train", "action-expert", "--synthetic", "--out", str(tmp_path)],
+            "eval": ["eval", "--task", "LiftBarrier", "--checkpoint", str(tmp_path)]}[command]
+    with pytest.raises(SystemExit) as caught:
+        main(argv)
+    assert str(caught.value.code).startswith(says) and "\n" not in str(caught.value.code)

@@ -33,6 +33,9 @@ def eval_command(argv: list[str]) -> None:
         out, results = run_evaluation(args)
     except (ValueError, FileNotFoundError, KeyError, WorkerStartError) as error:
         raise SystemExit(f"clsdp eval: error: {error}") from None
+    except KeyboardInterrupt:
+        raise SystemExit("clsdp eval: interrupted; its journal keeps the finished episodes: run it again with "
+                         "the same arguments to resume") from None
     n = len(results.episodes)
     once = sum(e.success_once for e in results.episodes)
     end = sum(e.success_at_end for e in results.episodes)

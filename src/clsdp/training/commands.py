@@ -16,5 +16,8 @@ def train_command(argv: list[str]) -> None:
         summaries = run_training(job)
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"clsdp train: error: {error}") from None
+    except KeyboardInterrupt:
+        raise SystemExit("clsdp train: interrupted; its checkpoints are kept: run it again with --resume "
+                         "to continue from the latest") from None
     for summary in summaries:
         print(json.dumps(summary))
