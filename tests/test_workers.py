@@ -91,3 +91,53 @@ def test_a_worker_that_dies_raises_broken_process_pool_instead_of_hanging() -> N
     done = subprocess.run([sys.executable, "-c", DYING_WORKER], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.splitlines() == ["raised: BrokenProcessPool", "children left: 0"]
+
+
+SLEEPING_TASK = """
+import os, time
+
+
+def setup():
+    return None
+
+
+def task(state, item):
+    print(os.getpid(), flush=True)
+    time.sleep(120)
+"""
+
+SLEEPING_PARENT = """
+import sleeping
+from clsdp.workers import run_in_workers
+list(run_in_workers(sleeping.setup, (), sleeping.task, [1, 2], 2))
+"""
+
+
+def _alive(pid: int) -> bool:
+    """Whether `pid` runs (a zombie, dead but not yet reaped by its new parent, does not)."""
+    try:
+        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state not in ("Z", "X")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the parent-death signal is Linux's")
+def test_workers_die_with_a_killed_parent(tmp_path) -> None:
+    import signal
+    import time
+
+    (tmp_path / "sleeping.py").write_text(SLEEPING_TASK)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])}
+    parent = subprocess.Popen([sys.executable, "-c", SLEEPING_PARENT], stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        workers = [int(parent.stdout.readline()) for _ in range(2)]  # both busy in their task
+        assert all(_alive(pid) for pid in workers)
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(timeout=30)
+        deadline = time.monotonic() + 30
+        while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not any(_alive(pid) for pid in workers), "a worker outlived its SIGKILLed parent"
+    finally:
+        parent.kill()

@@ -9,14 +9,19 @@ A failing setup does not hang the run: the worker keeps the error and raises it 
 `WorkerStartError` from each of its tasks, which reaches the parent. A worker that dies (a
 segfault, a kill) raises `BrokenProcessPool` instead of losing its item. Stopping early (an
 error, or closing the iterator) cancels the items not started and kills the workers, running
-ones too. The executor's parent side takes no lock a worker holds, so a kill cannot deadlock it
+ones too. A worker dies with its parent, a SIGKILLed one included (Linux's parent-death signal,
+set when the worker starts). The executor's parent side takes no lock a worker holds, so a kill cannot deadlock it
 the way `multiprocessing.Pool.terminate` can (CPython issue 96995). `setup`, `task`, the
 arguments and the results must be picklable (module-level functions and plain data).
 """
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
+import os
+import signal
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
@@ -27,6 +32,9 @@ State = TypeVar("State")
 Item = TypeVar("Item")
 Result = TypeVar("Result")
 
+_PR_SET_PDEATHSIG = 1
+"""prctl(2) option: the signal the kernel sends this process when its parent dies."""
+
 _WORKER: dict[str, Any] = {}
 """Inside a worker process: its state ("state") or the error its setup raised ("error")."""
 
@@ -35,8 +43,19 @@ class WorkerStartError(RuntimeError):
     """A worker process could not build its state; the message names the setup and its error."""
 
 
-def _start(setup: Callable[..., Any], setup_args: tuple) -> None:
+def _die_with_parent(parent: int) -> None:
+    """Have the kernel kill this worker when its parent dies (Linux's parent-death signal), and end
+    now if the parent died before it was set: a killed command leaves no worker behind."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _start(setup: Callable[..., Any], setup_args: tuple, parent: int) -> None:
     """Pool initializer: build the worker's state, or keep the error for the first task to raise."""
+    _die_with_parent(parent)
     try:
         _WORKER["state"] = setup(*setup_args)
     except Exception as error:
@@ -70,7 +89,7 @@ def _results(setup: Callable[..., State], setup_args: tuple, task: Callable[[Sta
     if not items:
         return
     executor = ProcessPoolExecutor(processes, mp_context=mp.get_context("spawn"), initializer=_start,
-                                   initargs=(setup, setup_args))
+                                   initargs=(setup, setup_args, os.getpid()))
     try:
         futures = [executor.submit(_run, task, item) for item in items]
         for future in tqdm(as_completed(futures), total=len(futures), desc=desc, disable=desc is None):
