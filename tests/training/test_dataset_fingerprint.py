@@ -14,6 +14,7 @@ from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
 from clsdp.runs.checkpoints import checkpoint_entry, read_checkpoint_config
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint
+from clsdp.seeds import EVAL_SEED_START
 from helpers.cli import train_error
 from helpers.demo_files import write_demo_file
 
@@ -76,7 +77,7 @@ def test_a_results_file_without_or_with_a_null_fingerprint_loads(tmp_path: Path)
     data = {"schema": "clsdp.eval/2", "task": "LiftBarrier", "num_agents": 2, "method": "dp", "method_label": "DP",
             "preset": "cpu", "encoder": "e", "checkpoint": "runs", "config": {}, "commit": "c",
             "instruction_split": "heldout", "parameters": {"deployment": 1, "training_only": 0}, "seed_split": "eval",
-            "episodes": [{"seed": 1, "instruction": "lift", "success_once": False, "success_at_end": False,
+            "episodes": [{"seed": EVAL_SEED_START, "instruction": "lift", "success_once": False, "success_at_end": False,
                           "length": 3, "success_original_once": False, "first_steps": {}}]}
     path = tmp_path / "r.json"
     for value, expected in (("absent", None), (None, None), ("0123456789abcdef", "0123456789abcdef")):
