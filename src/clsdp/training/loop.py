@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import pickle
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from tqdm.auto import tqdm
 
 from clsdp.config import ExperimentConfig
 from clsdp.config.training import TrainConfig
-from clsdp.runs.checkpoints import checkpoint_json, load_weights, model_state
+from clsdp.runs.checkpoints import CheckpointError, checkpoint_json, load_weights, model_state
 from clsdp.runs.layout import MODEL_FILE, latest_checkpoint
 from clsdp.training.checkpoint import TrainingState, load_training_state, save_checkpoint
 from clsdp.training.data import EpochBatchSampler
@@ -135,19 +136,36 @@ def train_step(acc: Accelerator, ddp_model: nn.Module, batch: dict, loss_kwargs:
     return loss, metrics
 
 
+_UNREADABLE = (CheckpointError, OSError, RuntimeError, EOFError, pickle.UnpicklingError, KeyError, TypeError, ValueError)
+"""What loading a damaged checkpoint raises (safetensors, torch.load of a truncated file, a wrong state)."""
+
+
 def _restore(run_dir: Path, model: nn.Module, ema: EMA, opt: Any, sched: Any, acc: Accelerator) -> int:
-    """Load the latest checkpoint into the live objects; returns its step (0 if none)."""
-    ckpt = latest_checkpoint(run_dir)
-    if ckpt is None:
-        return 0
-    load_weights(model, ckpt / MODEL_FILE)
-    state = load_training_state(ckpt, acc.process_index)
-    opt.load_state_dict(state.optimizer)
-    sched.load_state_dict(state.scheduler)
-    if state.ema is not None:
-        ema.load_state_dict(state.ema)
-    acc.print(f"resumed from {ckpt} at step {state.step}")
-    return state.step
+    """Load the latest readable checkpoint into the live objects; returns its step (0 if none).
+
+    A checkpoint that cannot be loaded (a truncated file) is set aside as `.unreadable_<name>` with a
+    warning, and the one before it is tried; the run then trains its steps again from there.
+    """
+    while (ckpt := latest_checkpoint(run_dir)) is not None:
+        try:
+            load_weights(model, ckpt / MODEL_FILE)
+            state = load_training_state(ckpt, acc.process_index)
+            opt.load_state_dict(state.optimizer)
+            sched.load_state_dict(state.scheduler)
+            if state.ema is not None:
+                ema.load_state_dict(state.ema)
+        except _UNREADABLE as error:
+            aside = ckpt.with_name(f".unreadable_{ckpt.name}_{time.strftime('%Y%m%dT%H%M%S')}")
+            acc.print(f"warning: cannot resume from {ckpt} ({type(error).__name__}: {error}); set aside as "
+                      f"{aside.name}, resuming from the checkpoint before it")
+            acc.wait_for_everyone()
+            if acc.is_main_process:
+                ckpt.rename(aside)
+            acc.wait_for_everyone()
+            continue
+        acc.print(f"resumed from {ckpt} at step {state.step}")
+        return state.step
+    return 0
 
 
 def _trim_metrics(path: Path, last_step: int) -> None:
