@@ -102,7 +102,7 @@ def setup():
 
 
 def task(state, item):
-    print(os.getpid(), flush=True)
+    os.write(1, f"{os.getpid()}\\n".encode())  # one write: the two workers' lines do not interleave
     time.sleep(120)
 """
 
