@@ -20,6 +20,7 @@ from clsdp.diagnostics.open_loop import open_loop_error, window_errors
 from clsdp.methods import METHODS, configure
 from clsdp.methods.prior_cache import SHIFTED_VIEWS, PriorCachedDataset
 from clsdp.models.contextualizer import ContextualizerPrior
+from clsdp.runs.layout import latest_checkpoint
 from clsdp.training.data import make_dataset
 from clsdp.training.loop import train
 from clsdp.training.stages import build_stage
@@ -216,3 +217,15 @@ def test_open_loop_check_deploys_z_as_asked(store: Path, tiny_cfg: ExperimentCon
     assert apply_latent_from(agent, "sample") is None and agent.latent_from == "sample"
     assert apply_latent_from(torch.nn.Linear(2, 2), "mean") == "no latent: ignored --latent-from mean"
     assert apply_latent_from(torch.nn.Linear(2, 2), "sample") is None
+
+
+def test_open_loop_refuses_a_store_of_another_task(store: Path, tiny_cfg: ExperimentConfig, tmp_path: Path) -> None:
+    cfg = _wo_cls(tiny_cfg, steps=2)
+    train_ds, normalizer = make_dataset(store, 0, cfg.dims)
+    run = tmp_path / "agent0" / "action-expert"
+    train(build_stage("action-expert", cfg, normalizer, None), train_ds, run, cfg)
+    config = latest_checkpoint(run) / "config.json"
+    config.write_text(json.dumps({**json.loads(config.read_text()), "task": "PlaceFood-rf"}))  # as training records it
+    with pytest.raises(ValueError, match=r"--dataset .*data\.zarr holds LiftBarrier demos, but the policies of .* were "
+                                         r"trained on PlaceFood demos"):
+        run_open_loop(OpenLoopArgs(checkpoint=tmp_path, dataset=store, policies=("agent0",), out=tmp_path / "diag"))

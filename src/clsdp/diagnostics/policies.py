@@ -14,10 +14,13 @@ from torch import nn
 from torch.utils.data import Dataset
 
 from clsdp.config import TaskDims
+from clsdp.data.store import DatasetStore
 from clsdp.data.windows import RecordedWindows
+from clsdp.envs.registry import task_spec
 from clsdp.methods import MethodSpec, method_of
 from clsdp.runs.checkpoints import load_stage_model, read_checkpoint_config
-from clsdp.runs.layout import agent_of, latest_checkpoint, stage_run_dirs
+from clsdp.runs.layout import TRAINED_TASK, agent_of, latest_checkpoint, stage_run_dirs
+from clsdp.runs.team import refuse_other_task
 
 
 @dataclass(frozen=True)
@@ -42,7 +45,7 @@ def policies_with_windows(run_root: Path, dataset: Path, names: tuple[str, ...] 
     unknown = sorted(set(names) - set(held))
     if unknown:
         raise ValueError(f"no policy folder {', '.join(unknown)} under {run_root} (it holds {', '.join(held) or 'none'})")
-    found = False
+    found, store_task = False, DatasetStore.open(dataset).meta.env_id
     for run_dir in run_dirs:
         if names and run_dir.parent.name not in names:
             continue
@@ -50,6 +53,8 @@ def policies_with_windows(run_root: Path, dataset: Path, names: tuple[str, ...] 
         if ckpt is None:
             raise FileNotFoundError(f"no complete checkpoint under {run_dir}")
         cfg, raw = read_checkpoint_config(ckpt)
+        refuse_other_task(raw.get(TRAINED_TASK), store_task,
+                          f"--dataset {dataset} holds {task_spec(store_task).name} demos, but the policies of {run_dir}")
         spec = method_of(cfg)
         if raw.get("stage") != spec.policy_stage:
             continue

@@ -89,10 +89,14 @@ def trained_task(run_root: Path, spec: MethodSpec, num_agents: int) -> str | Non
 
 def check_task(run_root: Path, spec: MethodSpec, num_agents: int, task: str) -> None:
     """Refuse to deploy a team on another task than the one whose demos it was trained on."""
-    trained = trained_task(run_root, spec, num_agents)
+    refuse_other_task(trained_task(run_root, spec, num_agents), task,
+                      f"--task {task_spec(task).name}: the policies of {run_root}")
+
+
+def refuse_other_task(trained: str | None, task: str, what: str) -> None:
+    """Raise ValueError when `trained` (a recorded task; None: unrecorded) is not `task`; `what` opens the message."""
     if trained is not None and task_spec(trained).name != task_spec(task).name:
-        raise ValueError(f"--task {task_spec(task).name}: the policies of {run_root} were trained on "
-                         f"{task_spec(trained).name} demos")
+        raise ValueError(f"{what} were trained on {task_spec(trained).name} demos")
 
 
 def trained_dataset_fingerprint(run_root: Path, spec: MethodSpec, num_agents: int) -> str | None:
