@@ -31,7 +31,8 @@ def test_steps_today_and_a_baseline_side_by_side_by_phase(store: Path, tmp_path:
           "--steps", "2", "--rounds", "2", "--out", str(out), "--json"])
     result = json.loads(out.read_text())
     current, baseline = result["sides"]["current"], result["sides"]["baseline"]
-    assert current["package"].endswith("src/clsdp") and "clsdp-baseline-" in baseline["package"]
+    assert current["package"] == "src/clsdp (this checkout)" and baseline["package"] == "HEAD:src/clsdp"
+    assert "clsdp-baseline-" not in out.read_text() and str(Path(__file__).parents[2]) not in out.read_text()
     for side in (current, baseline):
         assert set(side["median_s"]) == set(PHASES) and side["timed_steps"] == 4  # 2 rounds of 2 steps
         assert side["batch_size"] == 4 and side["train_samples"] == 12 and side["image_size"] == 64

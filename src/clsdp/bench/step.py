@@ -69,7 +69,7 @@ class StepBenchError(ValueError):
 class _Worker:
     """One side's worker process and its line protocol (see step_worker)."""
 
-    def __init__(self, name: str, src: Path, args: StepBenchArgs) -> None:
+    def __init__(self, name: str, src: Path, label: str, args: StepBenchArgs) -> None:
         self.name = name
         spec = {"dataset": str(Path(args.dataset).resolve()), "method": args.method, "stage": args.stage,
                 "agent": args.agent, "preset": args.preset, "override": list(args.override), "threads": args.threads}
@@ -80,6 +80,7 @@ class _Worker:
         package = src / Path(__file__).parents[1].name
         if Path(self.built["package"]) != package:
             raise StepBenchError(f"{name} worker imported the package from {self.built['package']}, not {package}")
+        self.built["package"] = label  # checked above; recorded without this machine's paths
 
     def _reply(self, tag: str) -> Any:
         line = self.process.stdout.readline()
@@ -128,13 +129,14 @@ def bench_step(args: StepBenchArgs) -> dict[str, Any]:
     if args.steps < 1 or args.rounds < 1 or args.threads < 1:
         raise StepBenchError("--steps, --rounds and --threads must be at least 1")
     with ExitStack() as stack:
-        sides = {"current": SRC}
+        package = Path("src") / SRC.joinpath("clsdp").name
+        sides = {"current": (SRC, f"{package} (this checkout)")}
         if args.baseline is not None:
             tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="clsdp-baseline-")))
-            sides = {"baseline": export_tree(args.baseline, tmp), **sides}
+            sides = {"baseline": (export_tree(args.baseline, tmp), f"{args.baseline}:{package}"), **sides}
         workers = {}
-        for name, src in sides.items():  # built one after the other: the prior-cache times do not overlap
-            workers[name] = _Worker(name, src, args)
+        for name, (src, label) in sides.items():  # built one after the other: the prior-cache times do not overlap
+            workers[name] = _Worker(name, src, label, args)
             stack.callback(workers[name].close)
         times: dict[str, dict[str, list[float]]] = {name: {p: [] for p in step_worker.PHASES} for name in workers}
         for worker in workers.values():
