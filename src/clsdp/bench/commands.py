@@ -9,6 +9,7 @@ from typing import Any, Literal
 
 import tyro
 from rich.console import Console
+from rich.markdown import Markdown
 from rich.table import Table
 
 from clsdp.atomic import atomic_write
@@ -116,29 +117,13 @@ def step_command(argv: list[str]) -> None:
     except StepBenchError as error:
         raise SystemExit(f"clsdp bench step: {error}") from None
     result, text = _recorded(measurement, args)
+    table = step_markdown(result)
     if args.out is not None:
-        atomic_write(args.out.with_suffix(".md"), step_markdown(result))
+        atomic_write(args.out.with_suffix(".md"), table)
     if args.json:
         print(text)
         return
-    sides = result["sides"]
-    table = Table(title=f"{result['method']} {result['stage']}, agent {result['agent']}, batch "
-                        f"{sides['current']['batch_size']}: median ms per phase over {sides['current']['timed_steps']} steps")
-    table.add_column("phase")
-    for name in sides:
-        table.add_column(name, justify="right")
-    if "speedup" in result:
-        table.add_column("baseline / current", justify="right")
-    for phase in (*sides["current"]["median_s"], "step"):
-        row = [1000 * (s["step_s"] if phase == "step" else s["median_s"][phase]) for s in sides.values()]
-        ratio = [f"{result['speedup'][phase]:.2f}x"] if "speedup" in result else []
-        table.add_row(phase, *(f"{ms:.1f}" for ms in row), *ratio)
-    table.add_row("samples / s", *(f"{s['samples_per_s']:.1f}" for s in sides.values()),
-                  *([f"{result['speedup']['step']:.2f}x"] if "speedup" in result else []))
-    table.add_row("prepare_data s", *(f"{s['prepare_data_s']:.1f}" for s in sides.values()),
-                  *([f"{result['speedup']['prepare_data']:.2f}x" if result["speedup"]["prepare_data"] else "-"]
-                    if "speedup" in result else []))
-    Console().print(table)
+    Console().print(Markdown(table))
     print(json.dumps(result))
 
 

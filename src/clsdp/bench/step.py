@@ -129,7 +129,7 @@ def bench_step(args: StepBenchArgs) -> dict[str, Any]:
     if args.steps < 1 or args.rounds < 1 or args.threads < 1:
         raise StepBenchError("--steps, --rounds and --threads must be at least 1")
     with ExitStack() as stack:
-        package = Path("src") / SRC.joinpath("clsdp").name
+        package = Path(SRC.name) / Path(__file__).parents[1].name
         sides = {"current": (SRC, f"{package} (this checkout)")}
         if args.baseline is not None:
             tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="clsdp-baseline-")))
