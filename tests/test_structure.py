@@ -26,10 +26,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("diagnostics",),
     ("training",),
     ("evaluation",),
-    ("bench", "benchmark", "quickstart", "info", "analysis"),
+    ("speed", "benchmark", "quickstart", "info", "analysis"),
     ("commands", "cli"),
 )
-"""architecture.md's layers, bottom first: a module may import its own package and lower layers only."""
+"""docs/architecture.md's layers, bottom first: a module may import its own package and lower layers only."""
 PROGRAM = "clsdp"
 LAYER_OF = {unit: level for level, units in enumerate(LAYERS) for unit in units}
 
@@ -54,7 +54,7 @@ def _imports() -> list[tuple[Path, str, str]]:
 
 def test_every_source_unit_has_a_layer() -> None:
     units = {p.relative_to(SRC).with_suffix("").parts[0] for p in SRC.rglob("*.py")} - {"__init__", "__main__"}
-    assert units <= set(LAYER_OF), f"add {sorted(units - set(LAYER_OF))} to LAYERS (and architecture.md)"
+    assert units <= set(LAYER_OF), f"add {sorted(units - set(LAYER_OF))} to LAYERS (and docs/architecture.md)"
 
 
 def test_imports_point_down_the_layers() -> None:

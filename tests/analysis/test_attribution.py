@@ -11,13 +11,13 @@ import torch
 
 from clsdp.analysis.attribution import attribute, baseline_images, check_attributable, chunk_target
 from clsdp.analysis.attribution_study import AttributionArgs, check_args
-from clsdp.bench.latency import synthetic_window
 from clsdp.config import ExperimentConfig, TaskDims
 from clsdp.constants import INSTRUCTION, OBS_IMAGE, OBS_STATE
 from clsdp.methods import METHODS, DeploySettings, MethodSpec, configure, get_method
 from clsdp.methods.spec import DataView
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.normalizer import Normalizer
+from clsdp.speed.latency import synthetic_window
 
 SMOOTH_TOLERANCE = 1e-4
 """Relative completeness error on a smooth (quadratic) policy: Gauss-Legendre integrates it exactly."""

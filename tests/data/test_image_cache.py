@@ -10,8 +10,6 @@ from pathlib import Path
 import pytest
 import torch
 
-from clsdp.bench.commands import data_command
-from clsdp.bench.data_loading import bench_data_loading
 from clsdp.config import CADENCE_FIELDS, PRESETS
 from clsdp.config.dims import TaskDims
 from clsdp.constants import OBS_IMAGE
@@ -19,6 +17,8 @@ from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.windows import RecordedWindows
 from clsdp.methods.spec import DataView
 from clsdp.provenance import git_commit
+from clsdp.speed.commands import data_command
+from clsdp.speed.data_loading import bench_data_loading
 from helpers.demo_files import write_demo_file
 
 DIMS = TaskDims(num_agents=2, history=2, horizon=4, n_action_steps=2, image_size=8)

@@ -96,7 +96,7 @@ def test_a_team_trained_on_another_task_is_refused(run_root: Path, tmp_path: Pat
 
 def test_the_shipped_team_records_its_task() -> None:
     from clsdp.methods import get_method
-    from clsdp.runs.team import trained_task
+    from clsdp.runs.team_loader import trained_task
 
     shipped = Path(__file__).resolve().parents[2] / "pretrained" / "LiftBarrier_clsdp"
     assert trained_task(shipped, get_method("clsdp"), 2) == "LiftBarrier-rf"

@@ -31,7 +31,7 @@ from clsdp.experts.demos import DemoConfig, demo_path
 from clsdp.methods.team import DecentralizedTeam, to_policy_image
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.runs.layout import latest_checkpoint
-from clsdp.runs.team import TeamLoader
+from clsdp.runs.team_loader import TeamLoader
 from clsdp.seeds import eval_seeds
 from clsdp.training.data import make_dataset
 from clsdp.training.loop import train

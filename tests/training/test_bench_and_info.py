@@ -4,10 +4,10 @@ import json
 
 import pytest
 
-from clsdp.bench.train import run_bench
 from clsdp.commands import info_command as run
 from clsdp.config import PRESETS
 from clsdp.info import InfoArgs, info_report, parameter_counts
+from clsdp.speed.train import run_bench
 
 
 def test_run_bench_reports_training_and_inference_figures() -> None:

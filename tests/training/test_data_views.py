@@ -32,7 +32,7 @@ from clsdp.methods.spec import DataView, DeploySettings, MethodSpec, StageModel
 from clsdp.methods.team import AllViewsTeam
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.normalizer import Normalizer
-from clsdp.runs.team import TeamLoader
+from clsdp.runs.team_loader import TeamLoader
 from clsdp.training.data import open_training_data
 from clsdp.training.synthetic import SyntheticAgentDataset, SyntheticJointDataset
 from clsdp.training.train import TrainJob, run_training

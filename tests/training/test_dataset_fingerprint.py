@@ -91,7 +91,7 @@ def test_a_results_file_without_or_with_a_null_fingerprint_loads(tmp_path: Path)
 def test_a_team_reports_its_dataset_and_refuses_agents_trained_on_different_demos(stores: dict[str, Path],
                                                                                   tmp_path: Path) -> None:
     from clsdp.methods import get_method
-    from clsdp.runs.team import TeamLoader, trained_dataset_fingerprint
+    from clsdp.runs.team_loader import TeamLoader, trained_dataset_fingerprint
 
     run = tmp_path / "run"
     for agent, store in ((0, "a"), (1, "a_large")):

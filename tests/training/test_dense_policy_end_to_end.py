@@ -12,7 +12,7 @@ from clsdp.info import InfoArgs, info_report
 from clsdp.methods import configure, get_method
 from clsdp.methods.team import CentralizedTeam
 from clsdp.runs.layout import policy_run_dirs
-from clsdp.runs.team import TeamLoader
+from clsdp.runs.team_loader import TeamLoader
 from clsdp.seeds import eval_seeds
 from clsdp.training.data import make_joint_dataset
 from clsdp.training.loop import train

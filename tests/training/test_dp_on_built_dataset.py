@@ -12,7 +12,7 @@ from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.methods import DeploySettings, configure, get_method
 from clsdp.runs.checkpoints import read_checkpoint_config
 from clsdp.runs.layout import CONFIG_FILE, policy_run_dirs
-from clsdp.runs.team import load_policies
+from clsdp.runs.team_loader import load_policies
 from clsdp.training.data import make_joint_dataset
 from clsdp.training.loop import train
 from clsdp.training.stages import build_stage

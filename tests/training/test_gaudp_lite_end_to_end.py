@@ -15,7 +15,7 @@ from clsdp.info import InfoArgs, info_report
 from clsdp.methods import DeploySettings, configure, get_method
 from clsdp.methods.team import AllViewsTeam, CentralizedTeam
 from clsdp.runs.layout import policy_run_dirs
-from clsdp.runs.team import TeamLoader, load_policies
+from clsdp.runs.team_loader import TeamLoader, load_policies
 from clsdp.seeds import eval_seeds
 from clsdp.training.data import open_training_data
 from clsdp.training.loop import train

@@ -12,7 +12,7 @@ from clsdp.constants import INSTRUCTION, OBS_IMAGE, OBS_STATE
 from clsdp.methods import DeploySettings, configure, get_method
 from clsdp.models.policy import CentralizedDPPolicy, CLSDPPolicy
 from clsdp.runs.layout import CONFIG_FILE, latest_checkpoint, policy_run_dirs, stage_run_dir
-from clsdp.runs.team import load_policies, training_only_parameters
+from clsdp.runs.team_loader import load_policies, training_only_parameters
 from clsdp.training.loop import train
 from clsdp.training.stages import build_stage
 from clsdp.training.synthetic import SyntheticAgentDataset, SyntheticJointDataset

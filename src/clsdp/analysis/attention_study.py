@@ -27,7 +27,7 @@ from clsdp.envs.make import make_env
 from clsdp.envs.registry import task_spec
 from clsdp.methods import DEFAULT_METHOD, MethodName, get_method
 from clsdp.methods.team import to_policy_image
-from clsdp.runs.team import TeamLoader, check_camera
+from clsdp.runs.team_loader import TeamLoader, check_camera
 from clsdp.seeds import eval_seeds
 
 SCHEMA = "clsdp.attention/1"

@@ -29,7 +29,7 @@ from clsdp.envs.make import make_env
 from clsdp.envs.registry import task_spec
 from clsdp.evaluation.rollout import agent_generators, obs_mode_for
 from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, MethodSpec, get_method
-from clsdp.runs.team import TeamLoader, check_camera
+from clsdp.runs.team_loader import TeamLoader, check_camera
 from clsdp.seeds import eval_seeds
 
 SCHEMA = "clsdp.attribution/1"

@@ -64,7 +64,7 @@ ratios of runs made side by side on the same CPU:
                (109 steps each), so re-rendering costs 0.88x recording per step; the first file of a
                run also starts the env, ~26 s per worker
     training   benchmarks/step_costs.json, written by `clsdp bench step-costs --out
-               benchmarks/step_costs.json` (`clsdp.bench.step_costs`; the file records its command,
+               benchmarks/step_costs.json` (`clsdp.speed.step_costs`; the file records its command,
                commit, date and every round's seconds): each method's step over its baseline's, DP for a centralized
                method (it scales `joint_step`), w/o CLS for a per-agent one (it scales
                `stage2_step`); in the same rounds, the frozen prior on one frame and one shifted

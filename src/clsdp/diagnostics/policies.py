@@ -20,7 +20,7 @@ from clsdp.envs.registry import task_spec
 from clsdp.methods import MethodSpec, method_of
 from clsdp.runs.checkpoints import load_stage_model, read_checkpoint_config
 from clsdp.runs.layout import TRAINED_TASK, agent_of, latest_checkpoint, stage_run_dirs
-from clsdp.runs.team import refuse_other_task
+from clsdp.runs.team_loader import refuse_other_task
 
 
 @dataclass(frozen=True)

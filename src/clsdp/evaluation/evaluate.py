@@ -29,7 +29,7 @@ from clsdp.locks import writing
 from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, MethodSpec, get_method
 from clsdp.models.action_expert import LatentFrom
 from clsdp.provenance import args_config, git_commit, package_tree
-from clsdp.runs.team import TeamLoader, check_camera, check_task
+from clsdp.runs.team_loader import TeamLoader, check_camera, check_task
 from clsdp.seeds import SeedSplit, split_seeds
 
 

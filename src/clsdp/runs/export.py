@@ -19,7 +19,7 @@ from typing import Any
 from clsdp.methods import DEFAULT_METHOD, MethodName, get_method
 from clsdp.runs.checkpoints import latest_method_checkpoint
 from clsdp.runs.layout import CONFIG_FILE, DEPLOYMENT_MANIFEST, EMA_FILE, policy_run_dirs
-from clsdp.runs.team import training_only_parameters
+from clsdp.runs.team_loader import training_only_parameters
 
 
 def export_deployment(run_root: Path, method: str, num_agents: int, out: Path, provenance: dict[str, Any]) -> Path:

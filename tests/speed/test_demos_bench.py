@@ -3,8 +3,8 @@
 import json
 from pathlib import Path
 
-from clsdp.bench.commands import demos_command
 from clsdp.provenance import git_commit
+from clsdp.speed.commands import demos_command
 
 
 def test_bench_demos_times_every_setup(tmp_path: Path) -> None:

@@ -25,9 +25,9 @@ from io import BytesIO
 from pathlib import Path
 from typing import Any
 
-from clsdp.bench import step_worker
 from clsdp.config import PresetName
 from clsdp.methods.registry import DEFAULT_METHOD
+from clsdp.speed import step_worker
 
 SRC = Path(__file__).resolve().parents[2]
 """The `src/` folder of this package's checkout (what the current side imports)."""

@@ -28,13 +28,13 @@ from typing import Any
 import gymnasium as gym
 import torch
 
-from clsdp.bench.latency import untrained_policy
 from clsdp.config import PRESETS, PresetName
 from clsdp.envs.make import make_env
 from clsdp.envs.registry import task_spec
 from clsdp.evaluation.rollout import RolloutSettings, obs_mode_for, run_episode
 from clsdp.methods import DEFAULT_METHOD, MethodName, get_method
 from clsdp.methods.team import Team
+from clsdp.speed.latency import untrained_policy
 
 SETTINGS = {"every step": True, "read steps only": False}
 """Setting name -> `RolloutSettings.render_every_step`."""

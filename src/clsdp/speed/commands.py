@@ -29,7 +29,7 @@ def _recorded(measurement: dict, args: Any) -> tuple[dict, str]:
 
 def env_command(argv: list[str]) -> None:
     """Median ms per env step, fast vs stock Panda meshes and all head cameras vs the agents', side by side."""
-    from clsdp.bench.env_step import EnvBenchArgs, bench_env
+    from clsdp.speed.env_step import EnvBenchArgs, bench_env
 
     args = tyro.cli(EnvBenchArgs, args=argv, prog="clsdp bench env")
     result, text = _recorded(bench_env(args), args)
@@ -49,7 +49,7 @@ def env_command(argv: list[str]) -> None:
 
 def rollout_command(argv: list[str]) -> None:
     """Evaluation ms per step, cameras rendered at every step vs at the steps a policy reads, side by side."""
-    from clsdp.bench.rollout import RolloutBenchArgs, bench_rollout
+    from clsdp.speed.rollout import RolloutBenchArgs, bench_rollout
 
     args = tyro.cli(RolloutBenchArgs, args=argv, prog="clsdp bench rollout")
     result, text = _recorded(bench_rollout(args), args)  # an unknown task: the entry point's one error line
@@ -92,7 +92,7 @@ class TrainBenchArgs:
 
 def train_command(argv: list[str]) -> None:
     """Stage-2 training samples/s and one agent's ms per chunk (DDPM-K, DDIM)."""
-    from clsdp.bench.train import run_bench
+    from clsdp.speed.train import run_bench
 
     args = tyro.cli(TrainBenchArgs, args=argv, prog="clsdp bench train")
     result = run_bench(args.preset, args.batch_size, args.train_steps, args.warmup_steps, args.ddim_steps,
@@ -109,7 +109,7 @@ def train_command(argv: list[str]) -> None:
 
 def step_command(argv: list[str]) -> None:
     """The real training step on a real store, by phase, today's package against a baseline commit's."""
-    from clsdp.bench.step import StepBenchArgs, StepBenchError, bench_step, step_markdown
+    from clsdp.speed.step import StepBenchArgs, StepBenchError, bench_step, step_markdown
 
     args = tyro.cli(StepBenchArgs, args=argv, prog="clsdp bench step")
     try:
@@ -129,7 +129,7 @@ def step_command(argv: list[str]) -> None:
 
 def latency_command(argv: list[str]) -> None:
     """Per-agent ms per action chunk, CLS-DP vs centralized DP, N = 2..8."""
-    from clsdp.bench.latency import DEFINITIONS, LatencyArgs, latency_table, run_latency
+    from clsdp.speed.latency import DEFINITIONS, LatencyArgs, latency_table, run_latency
 
     args = tyro.cli(LatencyArgs, args=argv, prog="clsdp bench latency")
     result = run_latency(args.preset, tuple(args.agents), args.sampler, args.steps, args.repeats, args.warmup,
@@ -146,7 +146,7 @@ def latency_command(argv: list[str]) -> None:
 
 def demos_command(argv: list[str]) -> None:
     """Expert demos per minute (rendered and recorded) with 1 and 2 workers, with or without the global camera."""
-    from clsdp.bench.demos import DemosBenchArgs, bench_demos
+    from clsdp.speed.demos import DemosBenchArgs, bench_demos
 
     args = tyro.cli(DemosBenchArgs, args=argv, prog="clsdp bench demos")
     result, text = _recorded(bench_demos(args), args)
@@ -188,7 +188,7 @@ class StepCostsArgs:
 
 def step_costs_command(argv: list[str]) -> None:
     """Each method's training step over its baseline's, side by side (benchmarks/step_costs.json)."""
-    from clsdp.bench.step_costs import measure_step_costs
+    from clsdp.speed.step_costs import measure_step_costs
 
     args = tyro.cli(StepCostsArgs, args=argv, prog="clsdp bench step-costs")
     try:  # an unknown method name is a ValueError of the registry, before anything is built
@@ -212,7 +212,7 @@ def step_costs_command(argv: list[str]) -> None:
 
 def ddp_command(argv: list[str]) -> None:
     """A lone training's step: one process of W threads vs W gloo processes (DDP) of one thread, side by side."""
-    from clsdp.bench.ddp import DDPBenchArgs, bench_ddp
+    from clsdp.speed.ddp import DDPBenchArgs, bench_ddp
 
     args = tyro.cli(DDPBenchArgs, args=argv, prog="clsdp bench ddp")
     try:
@@ -256,8 +256,8 @@ class DataBenchArgs:
 
 def data_command(argv: list[str]) -> None:
     """Median ms per training batch with images read lazily and from RAM, and the RAM copy's cost."""
-    from clsdp.bench.data_loading import bench_data_loading
     from clsdp.methods.spec import DataView
+    from clsdp.speed.data_loading import bench_data_loading
 
     args = tyro.cli(DataBenchArgs, args=argv, prog="clsdp bench data")
     view = DataView.JOINT if args.view == "joint" else DataView.OWN

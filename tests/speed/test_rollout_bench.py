@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.bench.commands import rollout_command
 from clsdp.provenance import git_commit
+from clsdp.speed.commands import rollout_command
 
 
 def test_bench_rollout_times_both_settings_on_the_same_episode(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

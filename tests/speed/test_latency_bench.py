@@ -5,10 +5,10 @@ import json
 
 import pytest
 
-from clsdp.bench.latency import NOT_DIFFUSION, run_latency, synthetic_window, untrained_policy
 from clsdp.config import ExperimentConfig
 from clsdp.constants import AGENT_ID, OBS_CAMERA_POSE, OBS_DEPTH, OBS_GLOBAL_POINT_CLOUD, OBS_STATE, POINT_CLOUD_POINTS
 from clsdp.methods import get_method
+from clsdp.speed.latency import NOT_DIFFUSION, run_latency, synthetic_window, untrained_policy
 
 
 def test_latency_bench_reports_both_methods_per_agent_count(tiny_cfg: ExperimentConfig) -> None:
@@ -50,7 +50,7 @@ def test_synthetic_windows_are_laid_out_as_the_team_hands_them_over(tiny_cfg: Ex
 
 
 def test_bench_train_prints_json(capsys: pytest.CaptureFixture[str]) -> None:
-    from clsdp.bench.commands import train_command as run
+    from clsdp.speed.commands import train_command as run
 
     run(["--batch-size", "2", "--train-steps", "1", "--warmup-steps", "0", "--ddim-steps", "2", "--repeats", "1", "--json"])
     out = json.loads(capsys.readouterr().out)

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.bench.step import StepBenchArgs, StepBenchError, bench_step, export_tree, step_markdown
-from clsdp.bench.step_worker import PHASES
 from clsdp.cli import main
 from clsdp.data.build import BuildConfig, build_dataset
+from clsdp.speed.step import StepBenchArgs, StepBenchError, bench_step, export_tree, step_markdown
+from clsdp.speed.step_worker import PHASES
 from helpers.demo_files import write_demo_file
 
 TINY = ("stage2.batch_size=4",)

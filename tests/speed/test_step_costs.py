@@ -8,13 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.bench import step_costs as step_costs_module
-from clsdp.bench.commands import step_costs_command
-from clsdp.bench.step_costs import PRIOR_VIEW, SCHEMA, measure_step_costs, timeable
 from clsdp.benchmark.cost import StepCosts, step_costs
 from clsdp.config import ExperimentConfig
 from clsdp.methods import METHODS, get_method
 from clsdp.provenance import git_commit
+from clsdp.speed import step_costs as step_costs_module
+from clsdp.speed.commands import step_costs_command
+from clsdp.speed.step_costs import PRIOR_VIEW, SCHEMA, measure_step_costs, timeable
 
 
 def test_ratios_are_to_each_methods_own_baseline_and_the_cost_model_reads_them(

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.bench.commands import env_command
-from clsdp.bench.env_step import SETUPS
 from clsdp.provenance import git_commit
+from clsdp.speed.commands import env_command
+from clsdp.speed.env_step import SETUPS
 
 
 def test_bench_env_writes_every_setup_with_its_provenance(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -16,10 +16,10 @@ from typing import Any
 import torch
 from torch.utils.data import DataLoader
 
-from clsdp.bench.timing import median_seconds
 from clsdp.config import PRESETS
 from clsdp.methods import DEFAULT_METHOD, configure, get_method
 from clsdp.provenance import cpu_model
+from clsdp.speed.timing import median_seconds
 from clsdp.training.loop import make_optimizer
 from clsdp.training.synthetic import SyntheticAgentDataset
 

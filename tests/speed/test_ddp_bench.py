@@ -6,11 +6,11 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.bench import ddp as ddp_module
-from clsdp.bench.commands import ddp_command
-from clsdp.bench.ddp import DDPBenchArgs, bench_ddp
 from clsdp.config import ExperimentConfig
 from clsdp.provenance import git_commit
+from clsdp.speed import ddp as ddp_module
+from clsdp.speed.commands import ddp_command
+from clsdp.speed.ddp import DDPBenchArgs, bench_ddp
 
 REPO = Path(__file__).resolve().parents[2]
 

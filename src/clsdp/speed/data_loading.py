@@ -19,12 +19,12 @@ from typing import Any
 import torch
 from torch.utils.data import DataLoader, Dataset
 
-from clsdp.bench.timing import median_seconds
 from clsdp.config import PRESETS
 from clsdp.config.dims import TaskDims
 from clsdp.data.store import DatasetStore
 from clsdp.data.windows import RecordedWindows
 from clsdp.methods.spec import DataView
+from clsdp.speed.timing import median_seconds
 
 
 def _open(store: Path, view: DataView, dims: TaskDims, cache_images: bool) -> tuple[Dataset, float]:

@@ -25,12 +25,12 @@ from typing import Any
 import torch
 from torch.utils.data import DataLoader, Dataset
 
-from clsdp.bench.timing import median_seconds
 from clsdp.config import PRESETS, ExperimentConfig
 from clsdp.methods import METHODS, configure, get_method
 from clsdp.methods.prior_cache import SHIFTED_VIEWS, prior_statistics
 from clsdp.methods.spec import MethodSpec
 from clsdp.models.contextualizer import ContextualizerPrior
+from clsdp.speed.timing import median_seconds
 from clsdp.training.data import open_training_data
 
 SCHEMA = "clsdp.benchmark.step_costs/2"
