@@ -37,7 +37,7 @@ evaluate() {
   local method=$1 file="$RESULTS/LiftBarrier_$1.json"
   [ -f "$file" ] && return
   $CLSDP eval --task LiftBarrier --method "$method" --checkpoint "$OUT/$method" --episodes 100 --workers 2 \
-    "${CAM[@]}" --out "$file" --video-episodes 0 1 2>&1 | tail -1
+    "${CAM[@]}" --out "$file" --video-episodes 0 2>&1 | tail -1
 }
 
 diagnose() {

@@ -26,7 +26,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("diagnostics",),
     ("training",),
     ("evaluation",),
-    ("speed", "benchmark", "quickstart", "info", "analysis"),
+    ("speed", "benchmark", "quickstart", "info", "analysis", "api"),
     ("commands", "cli"),
 )
 """docs/architecture.md's layers, bottom first: a module may import its own package and lower layers only."""

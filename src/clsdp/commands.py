@@ -9,13 +9,17 @@ import tyro
 
 def quickstart_command(argv: list[str]) -> None:
     """The whole slice at a tiny preset: demos, data, training, evaluation, report."""
-    from clsdp.quickstart import QuickstartArgs, quickstart
+    from clsdp.envs.registry import task_spec
+    from clsdp.quickstart import QuickstartArgs, quickstart, summary_lines
 
-    outputs = quickstart(tyro.cli(QuickstartArgs, args=argv, prog="clsdp quickstart"))
-    print(outputs["report"].read_text())
-    for name, path in outputs.items():
-        print(f"{name:<10} {path}")
-    print("(tiny preset: these success rates are not meaningful results; `pretrained_results` is the shipped team)")
+    args = tyro.cli(QuickstartArgs, args=argv, prog="clsdp quickstart")
+    print(f"clsdp quickstart: {task_spec(args.task).name} demos -> dataset -> training -> evaluation -> report "
+          f"under {args.out}, then the shipped team (about 10 min on 2 cores)")
+    try:
+        outputs = quickstart(args)
+    except (ValueError, FileNotFoundError) as error:  # e.g. a re-run at another --image-size on the same --out
+        raise SystemExit(f"clsdp quickstart: error: {error}") from None
+    print("\n".join(summary_lines(outputs, args)))
 
 
 def info_command(argv: list[str]) -> None:

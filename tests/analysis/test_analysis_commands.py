@@ -12,9 +12,9 @@ from clsdp.analysis.attention_study import attention_masses
 from clsdp.cli import main
 from clsdp.config import ExperimentConfig
 from clsdp.models.contextualizer import ContextualizerPrior
+from helpers.cli import FAST_TRAIN
 
-FAST = ["--synthetic", "--synthetic-samples", "4", "--batch-size", "2", "--steps", "1", "--warmup-steps", "0",
-        "--checkpoint-every", "1", "--log-every", "1"]
+FAST = ["--synthetic", "--synthetic-samples", "4", "--steps", "1", *FAST_TRAIN]
 CAMERA = ["--camera-height", "32", "--camera-width", "32"]
 
 

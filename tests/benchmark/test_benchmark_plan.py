@@ -78,8 +78,8 @@ def test_liftbarriers_commands_are_the_scripts(tmp_path: Path) -> None:
     assert "contextualizer --eval-every 250" in script and "--seed 0 --resume" in script
     evaluation = argv[f"LiftBarrier/{DEFAULT_METHOD}/eval"]
     assert "--episodes 100 --workers 2 --camera-height 128 --camera-width 128" in evaluation
-    assert evaluation.endswith("--video-episodes 0 1") and "--max-steps" not in evaluation
-    assert re.search(r"--episodes 100 --workers 2 \\\n\s+\"\$\{CAM\[@\]\}\" --out \"\$file\" --video-episodes 0 1", script)
+    assert evaluation.endswith("--video-episodes 0") and "--max-steps" not in evaluation
+    assert re.search(r"--episodes 100 --workers 2 \\\n\s+\"\$\{CAM\[@\]\}\" --out \"\$file\" --video-episodes 0 2>&1", script)
 
 
 def test_a_lone_last_wave_of_agent_trainings_gets_the_idle_cores(tmp_path: Path) -> None:

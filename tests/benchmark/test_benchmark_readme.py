@@ -1,4 +1,5 @@
-"""`clsdp benchmark --readme`: the README's results section comes from the report and the timeline."""
+"""`clsdp benchmark --readme`: the README's results section comes from the report and the timeline; the
+benchmark page's empty-folder estimate is the plan's."""
 
 from __future__ import annotations
 
@@ -95,11 +96,11 @@ EMPTY_PLAN = re.compile(r"all (\w+) methods: (\d+) steps, at most ([\d.]+) h on 
                         r"measured on (\d{4}-\d\d-\d\d)[;)]")
 
 
-def test_the_readme_quotes_what_the_plan_estimates_on_an_empty_folder(tmp_path: Path) -> None:
-    """The README's `--plan --root <empty folder>` hours are the cost model's, from the committed step costs."""
-    repo = Path(__file__).resolve().parents[2]
-    found = EMPTY_PLAN.search(" ".join((repo / "README.md").read_text().split()))
-    assert found, "the README's sentence on the empty-folder plan is gone"
+def test_the_benchmark_page_quotes_what_the_plan_estimates_on_an_empty_folder(tmp_path: Path) -> None:
+    """docs/usage/benchmark.md's `--plan --root <empty folder>` hours are the cost model's, from the committed step costs."""
+    page = Path(__file__).resolve().parents[2] / "docs" / "usage" / "benchmark.md"
+    found = EMPTY_PLAN.search(" ".join(page.read_text().split()))
+    assert found, f"{page}: the sentence on the empty-folder plan is gone"
     config = load_config("cpu")
     paths = BenchmarkPaths.of(config, tmp_path)
     plan = make_plan(config, paths)

@@ -29,33 +29,24 @@ from clsdp.envs.make import make_env
 from clsdp.evaluation.rollout import RolloutSettings, evaluate, run_episode
 from clsdp.experts.demos import DemoConfig, demo_path
 from clsdp.methods.team import DecentralizedTeam, to_policy_image
-from clsdp.models.policy import ChunkedPolicy
 from clsdp.runs.layout import latest_checkpoint
 from clsdp.runs.team_loader import TeamLoader
 from clsdp.seeds import eval_seeds
 from clsdp.training.data import make_dataset
 from clsdp.training.loop import train
 from clsdp.training.stages import build_stage
+from helpers.end_to_end import short_episode
+from helpers.policies import RecordingPolicy
 from helpers.tiny import save_tiny_bert, tiny_config
 
 CAMERA = (32, 32)
 
 
-class RecordingPolicy(ChunkedPolicy):
+class QposPolicy(RecordingPolicy):
     """Remembers every observation it is handed; predicts a chunk of its current qpos."""
 
     def __init__(self, dims: TaskDims, keys: tuple[str, ...] = LOCAL_OBS_KEYS) -> None:
-        super().__init__(dims)
-        self.observation_keys = keys
-        self.seen: list[dict] = []
-
-    @property
-    def model(self) -> torch.nn.Module:
-        return torch.nn.Linear(1, 1)
-
-    def select_action(self, obs, generator=None):
-        self.seen.append(obs)
-        return super().select_action(obs, generator)
+        super().__init__(dims, keys)
 
     def chunk(self, window, generator=None, noise=None):
         qpos = window[OBS_STATE][:, -1, :7]
@@ -67,7 +58,7 @@ def test_each_decentralized_policy_is_handed_only_its_own_local_keys():
     env = make_env("TwoRobotsStackCube", obs_mode="rgb", camera_size=CAMERA)
     obs, _ = env.reset(seed=eval_seeds(1)[0])
     dims = TaskDims(image_size=16)
-    team = DecentralizedTeam([RecordingPolicy(dims), RecordingPolicy(dims)])
+    team = DecentralizedTeam([QposPolicy(dims), QposPolicy(dims)])
     team.reset()
     team.act(env, obs, [torch.Generator(), torch.Generator()])
     for i, policy in enumerate(team.policies):
@@ -82,7 +73,7 @@ def test_each_decentralized_policy_is_handed_only_its_own_local_keys():
 
 def test_a_policy_asking_for_privileged_keys_is_refused():
     with pytest.raises(ValueError, match="non-local observation keys"):
-        DecentralizedTeam([RecordingPolicy(TaskDims(), keys=(OBS_IMAGE, PRIV_FUTURE_STATES))])
+        DecentralizedTeam([QposPolicy(TaskDims(), keys=(OBS_IMAGE, PRIV_FUTURE_STATES))])
 
 
 @pytest.fixture(scope="module")
@@ -229,11 +220,7 @@ def test_state_only_diagnostic_reads_at_run_time_the_poses_it_trained_on(tiny_ru
         assert dataset[0][PRIV_OBJECT_POSE].shape == (cfg.dims.history, 7)
         train(build_stage("action-expert", cfg, normalizer, None), dataset,
               tmp_path / "runs" / f"agent{agent}" / "action-expert", cfg)
-    factory = TeamLoader(tmp_path / "runs", "state_dp", 2)
-    assert isinstance(factory(), PrivilegedStateTeam)
-    settings = RolloutSettings(task="LiftBarrier", make_team=factory, camera_hw=CAMERA, max_steps=7)
-    (result,) = evaluate(settings, eval_seeds(1), workers=1)
-    assert result.length == 7
+    short_episode(tmp_path / "runs", "state_dp", CAMERA, max_steps=7, team=PrivilegedStateTeam)
 
 
 class InfoEnv:

@@ -1,10 +1,15 @@
-"""Running `clsdp` in-process and checking that a refusal is one clear line."""
+"""Running `clsdp` in-process: the options of a fast `clsdp train`, and checking that a refusal is one
+clear line."""
 
 from __future__ import annotations
 
 import pytest
 
 from clsdp.cli import main
+
+FAST_TRAIN = ["--batch-size", "2", "--warmup-steps", "0", "--checkpoint-every", "1", "--log-every", "1"]
+"""`clsdp train` options for a test run: tiny batches, no warm-up, a checkpoint and a log line every step
+(the tests add the method, agent, steps and data)."""
 
 
 def train_error(argv: list[str]) -> str:

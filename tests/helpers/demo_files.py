@@ -10,7 +10,10 @@ can tell which step, agent and episode a sample was read from:
     action[t, d]  = -(fake_value(episode, agent, t) + d / 16)    (the command a_t)
     rgb[t]        = fake_pixel(episode, agent, t) in every pixel and channel
 
-Reads nothing; writes only the two files it is asked for.
+`build_fake_store` writes such a file and builds it into a dataset store (`clsdp data build`), the
+tiny store most training, evaluation and diagnostics tests start from.
+
+Reads nothing; writes only the files (and the store) it is asked for.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import h5py
 import numpy as np
 
 from clsdp.constants import ACTION_DIM, GLOBAL_CAMERA, QPOS_DIM, agent_camera, agent_uid
+from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.demo_files import CONTROL_MODE
 
 
@@ -116,3 +120,21 @@ def _write_traj(group: h5py.Group, episode: int, num_steps: int, num_agents: int
     articulations = states.create_group("articulations")
     for i in range(num_agents):
         articulations.create_dataset(f"panda-agent-{i}", data=np.zeros((num_steps + 1, 31), np.float32))
+
+
+def build_fake_store(
+    folder: Path,
+    *,
+    store: str = "dataset.zarr",
+    demos: str = "demos",
+    steps: Sequence[int] = (20, 24),
+    image_size: int = 64,
+    val_ratio: float = 0.0,
+    **demo_options: object,
+) -> Path:
+    """A demo file of `steps` episodes (`write_demo_file` into `folder / demos`, with `demo_options`) built
+    into the store `folder / store` at `image_size`, `val_ratio` of its episodes for validation; the store's path."""
+    h5 = write_demo_file(folder / demos, steps=steps, **demo_options)
+    out = folder / store
+    build_dataset(BuildConfig(demos=(h5,), out=out, image_size=image_size, val_ratio=val_ratio))
+    return out

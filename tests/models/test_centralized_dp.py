@@ -13,6 +13,7 @@ from clsdp.methods.large_dp import LARGE_DP_SCALE
 from clsdp.models.centralized import CentralizedDP, joint_window_to_batch
 from clsdp.models.policy import CentralizedDPPolicy
 from clsdp.training.synthetic import SyntheticJointDataset
+from helpers.fit import fit_batch, mean_loss
 
 
 def _dp(cfg: ExperimentConfig, method: str, n: int = 64) -> tuple[CentralizedDP, SyntheticJointDataset]:
@@ -51,24 +52,9 @@ def test_loss_decreases_over_a_few_steps(tiny_cfg: ExperimentConfig) -> None:
     torch.manual_seed(0)
     model, ds = _dp(tiny_cfg, "dp", 8)
     batch = next(iter(DataLoader(ds, batch_size=8)))
-    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
-
-    def fixed_loss() -> float:
-        """Mean over 4 fixed noise draws, so before/after compare like with like."""
-        losses = []
-        for seed in range(4):
-            torch.manual_seed(seed)
-            with torch.no_grad():
-                losses.append(model(batch)[0].item())
-        return sum(losses) / len(losses)
-
-    before = fixed_loss()
-    for _ in range(80):
-        loss, _ = model(batch)
-        loss.backward()
-        opt.step()
-        opt.zero_grad()
-    assert fixed_loss() < 0.85 * before
+    before = mean_loss(model, batch)
+    fit_batch(model, batch, steps=80)
+    assert mean_loss(model, batch) < 0.85 * before
 
 
 def test_dataset_sample_and_eval_window_give_the_same_model_input(tiny_cfg: ExperimentConfig) -> None:

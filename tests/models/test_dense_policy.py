@@ -12,6 +12,7 @@ from clsdp.constants import ACTION, ACTION_IS_PAD, INSTRUCTION, OBS_GLOBAL_POINT
 from clsdp.methods import DeploySettings, configure, get_method
 from clsdp.models.dense_policy import DensePolicyModel, dense_window_to_batch, expansion_levels, upsample_tokens
 from clsdp.training.synthetic import SyntheticJointDataset
+from helpers.fit import fit_batch
 
 METHODS = ["dense_2d", "dense_3d"]
 KEYS = (OBS_IMAGE, OBS_STATE, OBS_GLOBAL_POINT_CLOUD)
@@ -62,13 +63,8 @@ def test_a_horizon_that_is_not_a_power_of_two_is_cropped(tiny_cfg: ExperimentCon
 def test_loss_falls_on_a_tiny_batch(tiny_cfg: ExperimentConfig, method: str) -> None:
     torch.manual_seed(0)
     model, batch = _model(tiny_cfg, method, 4, qpos_mask_ratio=0.0)
-    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
     before = model(batch)[0].item()
-    for _ in range(25):
-        loss, _ = model(batch)
-        loss.backward()
-        opt.step()
-        opt.zero_grad()
+    fit_batch(model, batch, steps=25)
     assert model(batch)[0].item() < 0.3 * before
 
 

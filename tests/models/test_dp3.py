@@ -12,6 +12,7 @@ from clsdp.constants import ACTION, OBS_GLOBAL_POINT_CLOUD, OBS_STATE
 from clsdp.methods import configure, get_method
 from clsdp.models.dp3 import DP3, DP3Policy, dp3_window_to_batch
 from clsdp.training.synthetic import SyntheticAgentDataset, SyntheticJointDataset
+from helpers.fit import fit_batch, mean_loss
 
 POINTS = 32
 
@@ -69,23 +70,9 @@ def test_dp3_scheduler_and_deterministic_sampling(tiny_cfg: ExperimentConfig) ->
 def test_loss_decreases_over_a_few_steps(tiny_cfg: ExperimentConfig) -> None:
     torch.manual_seed(0)
     model, batch, _ = _model(tiny_cfg, "dp3_xyzrgb", 8)
-    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
-
-    def fixed_loss() -> float:
-        losses = []
-        for seed in range(4):
-            torch.manual_seed(seed)
-            with torch.no_grad():
-                losses.append(model(batch)[0].item())
-        return sum(losses) / len(losses)
-
-    before = fixed_loss()
-    for _ in range(60):
-        loss, _ = model(batch)
-        loss.backward()
-        opt.step()
-        opt.zero_grad()
-    assert fixed_loss() < 0.85 * before
+    before = mean_loss(model, batch)
+    fit_batch(model, batch, steps=60)
+    assert mean_loss(model, batch) < 0.85 * before
 
 
 def test_dataset_sample_and_eval_window_give_the_same_model_input(tiny_cfg: ExperimentConfig) -> None:

@@ -1,4 +1,5 @@
-"""A checkpoint's config.json: read once, built into its config, and bad files named."""
+"""A checkpoint's config.json: read once, built into its config, bad files named, and configs
+written before the method field read as CLS-DP's."""
 
 from __future__ import annotations
 
@@ -7,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from clsdp.config import PRESETS, to_dict
+from clsdp.config import PRESETS, ExperimentConfig, from_dict, to_dict
+from clsdp.methods import configure
 from clsdp.runs.checkpoints import CheckpointError, checkpoint_config, checkpoint_json, read_checkpoint_config
 from clsdp.runs.layout import CONFIG_FILE
 
@@ -30,3 +32,11 @@ def test_a_bad_config_names_its_file(tmp_path: Path, content: str) -> None:
     ckpt = _checkpoint(tmp_path, content)
     with pytest.raises(CheckpointError, match=str(ckpt / CONFIG_FILE)):
         read_checkpoint_config(ckpt)
+
+
+def test_checkpoint_configs_without_a_method_read_as_clsdp(tmp_path: Path, tiny_cfg: ExperimentConfig) -> None:
+    raw = to_dict(tiny_cfg)
+    raw.pop("method")
+    (tmp_path / CONFIG_FILE).write_text(json.dumps(raw))
+    assert read_checkpoint_config(tmp_path)[0].method == "clsdp"
+    assert from_dict(to_dict(configure(tiny_cfg, "large_dp"))).action_expert.unet.down_dims == (96, 192)  # 3 x (32, 64)

@@ -1,5 +1,5 @@
 """`clsdp bench ddp` at a tiny size: both settings timed on the same global batch, the DDP group really
-formed, the speed-up the ratio of the medians, clear refusals, and the README's rows are the committed files."""
+formed, the speed-up the ratio of the medians, clear refusals, and the speed page's rows are the committed files."""
 
 import json
 from pathlib import Path
@@ -13,6 +13,8 @@ from clsdp.speed.commands import ddp_command
 from clsdp.speed.ddp import DDPBenchArgs, bench_ddp
 
 REPO = Path(__file__).resolve().parents[2]
+SPEED_PAGE = REPO / "docs" / "usage" / "speed-benchmarks.md"
+"""The `clsdp bench` page: its tables must be the committed measurements."""
 
 
 def test_bench_ddp_times_one_process_and_a_real_gloo_group(
@@ -40,9 +42,9 @@ def test_a_group_that_cannot_split_the_batch_is_refused(tiny_cfg: ExperimentConf
     with pytest.raises(SystemExit, match="clsdp bench ddp: workers=1"):
         ddp_command(["--workers", "1"])
 @pytest.mark.parametrize("method", ["dp", "large_dp"])
-def test_readme_ddp_row_is_the_committed_measurement(method: str) -> None:
+def test_speed_page_ddp_row_is_the_committed_measurement(method: str) -> None:
     result = json.loads((REPO / "docs" / "results" / "bench_ddp" / f"{method}_4_agents.json").read_text())
     seconds = result["median_step_s"]
     row = (f"| {method}, {result['num_agents']} agents | {seconds['one process']:.3f} | {seconds['DDP']:.3f} | "
            f"{result['speedup_ddp']:.2f}x |")
-    assert row in (REPO / "README.md").read_text(), f"README's DDP row for {method} should read: {row}"
+    assert row in SPEED_PAGE.read_text(), f"{SPEED_PAGE.name}'s DDP row for {method} should read: {row}"

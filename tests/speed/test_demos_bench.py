@@ -6,6 +6,10 @@ from pathlib import Path
 from clsdp.provenance import git_commit
 from clsdp.speed.commands import demos_command
 
+REPO = Path(__file__).resolve().parents[2]
+SPEED_PAGE = REPO / "docs" / "usage" / "speed-benchmarks.md"
+"""The `clsdp bench` page: its tables must be the committed measurements."""
+
 
 def test_bench_demos_times_every_setup(tmp_path: Path) -> None:
     out = tmp_path / "demos.json"
@@ -17,18 +21,16 @@ def test_bench_demos_times_every_setup(tmp_path: Path) -> None:
     assert result["commit"] == git_commit() and result["camera_hw"] == [16, 16]
 
 
-def test_readme_global_camera_figures_are_the_committed_measurement() -> None:
-    repo = Path(__file__).resolve().parents[2]
-    runs = json.loads((repo / "docs" / "results" / "bench_demos" / "LiftBarrier.json").read_text())["runs"]
+def test_speed_page_global_camera_figures_are_the_committed_measurement() -> None:
+    runs = json.loads((REPO / "docs" / "results" / "bench_demos" / "LiftBarrier.json").read_text())["runs"]
     rate = {r["global_camera"]: r["demos_per_minute"] for r in runs if r["workers"] == 1}
     text = f"LiftBarrier {rate[False]:.1f} against {rate[True]:.1f} demos / minute with one\nworker, {rate[False] / rate[True]:.2f}x"
-    assert text in (repo / "README.md").read_text(), f"README should read: {text}"
+    assert text in SPEED_PAGE.read_text(), f"{SPEED_PAGE.name} should read: {text}"
 
 
-def test_readme_worker_table_is_the_committed_measurement() -> None:
-    repo = Path(__file__).resolve().parents[2]
-    runs = json.loads((repo / "docs" / "results" / "bench_demos" / "LiftBarrier_workers.json").read_text())["runs"]
+def test_speed_page_worker_table_is_the_committed_measurement() -> None:
+    runs = json.loads((REPO / "docs" / "results" / "bench_demos" / "LiftBarrier_workers.json").read_text())["runs"]
     assert [r["workers"] for r in runs] == [1, 2] and not any(r["global_camera"] for r in runs)
     table = "| workers | demos / minute |\n|---|---|\n" + "".join(
         f"| {r['workers']} | {r['demos_per_minute']:.1f} |\n" for r in runs)
-    assert table in (repo / "README.md").read_text(), f"README's demo throughput table should read:\n{table}"
+    assert table in SPEED_PAGE.read_text(), f"{SPEED_PAGE.name}'s demo throughput table should read:\n{table}"

@@ -27,14 +27,16 @@ def test_bench_env_writes_every_setup_with_its_provenance(tmp_path: Path, capsys
 
 
 REPO = Path(__file__).resolve().parents[2]
+SPEED_PAGE = REPO / "docs" / "usage" / "speed-benchmarks.md"
+"""The `clsdp bench` page: its tables must be the committed measurements."""
 
 
 @pytest.mark.parametrize("task", ["LiftBarrier", "TakePhoto"])
-def test_readme_env_step_row_is_the_committed_measurement(task: str) -> None:
+def test_speed_page_env_step_row_is_the_committed_measurement(task: str) -> None:
     result = json.loads((REPO / "docs" / "results" / "bench_env" / f"{task}.json").read_text())
     ms = result["median_ms_per_step"]
     agents_cameras = ms["fast, agents' cameras"]
     row = (f"| {task} ({result['cameras']}) | {ms['fast']:.1f} | {ms['stock']:.1f} | "
            f"{result['speedup_fast_vs_stock']:.1f}x | {agents_cameras:.1f} | "
            f"{result['speedup_agent_cameras_vs_all']:.2f}x |")
-    assert row in (REPO / "README.md").read_text(), f"README's env-step row for {task} should read: {row}"
+    assert row in SPEED_PAGE.read_text(), f"{SPEED_PAGE.name}'s env-step row for {task} should read: {row}"

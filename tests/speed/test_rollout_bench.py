@@ -30,13 +30,15 @@ def test_bench_rollout_times_both_settings_on_the_same_episode(tmp_path: Path, c
 
 
 REPO = Path(__file__).resolve().parents[2]
+SPEED_PAGE = REPO / "docs" / "usage" / "speed-benchmarks.md"
+"""The `clsdp bench` page: its tables must be the committed measurements."""
 
 
 @pytest.mark.parametrize("method", ["wo_cls", "large_dp"])
-def test_readme_rollout_row_is_the_committed_measurement(method: str) -> None:
+def test_speed_page_rollout_row_is_the_committed_measurement(method: str) -> None:
     result = json.loads((REPO / "docs" / "results" / "bench_rollout" / f"TakePhoto_{method}.json").read_text())
     ms = result["median_ms_per_step"]
     row = (f"| {result['task']}, {method} | {result['rendered_steps']['read steps only']} of {result['steps']} | "
            f"{ms['every step']:.1f} | {ms['read steps only']:.1f} | {result['speedup_read_steps_only']:.2f}x |")
     assert result["same_episode"] is True
-    assert row in (REPO / "README.md").read_text(), f"README's rollout row for {method} should read: {row}"
+    assert row in SPEED_PAGE.read_text(), f"{SPEED_PAGE.name}'s rollout row for {method} should read: {row}"

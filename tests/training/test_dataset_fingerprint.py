@@ -10,23 +10,19 @@ import pytest
 
 from clsdp.cli import main
 from clsdp.config import to_dict
-from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import DatasetStore
 from clsdp.runs.checkpoints import checkpoint_entry, read_checkpoint_config
 from clsdp.runs.layout import DATASET_FINGERPRINT, latest_checkpoint
 from clsdp.seeds import EVAL_SEED_START
-from helpers.cli import train_error
-from helpers.demo_files import write_demo_file
+from helpers.cli import FAST_TRAIN, train_error
+from helpers.demo_files import build_fake_store
 
-FAST = ["--agent", "0", "--steps", "1", "--batch-size", "2", "--warmup-steps", "0", "--checkpoint-every", "1",
-        "--log-every", "1"]
+FAST = ["--agent", "0", "--steps", "1", *FAST_TRAIN]
 
 
 def _store(root: Path, name: str, first_episode: int = 0, image_size: int = 64) -> Path:
-    h5 = write_demo_file(root / f"demos_{name}", steps=(20, 24), first_episode=first_episode)
-    out = root / f"{name}.zarr"
-    build_dataset(BuildConfig(demos=(h5,), out=out, image_size=image_size, val_ratio=0.0))
-    return out
+    return build_fake_store(root, store=f"{name}.zarr", demos=f"demos_{name}", image_size=image_size,
+                            first_episode=first_episode)
 
 
 @pytest.fixture(scope="module")

@@ -6,10 +6,9 @@ from pathlib import Path
 
 from clsdp.cli import main
 from clsdp.runs.layout import latest_checkpoint
-from helpers.cli import train_error
+from helpers.cli import FAST_TRAIN, train_error
 
-ARGS = ["train", "action-expert", "--method", "wo_cls", "--synthetic", "--agent", "0", "--batch-size", "2",
-        "--warmup-steps", "0", "--checkpoint-every", "1", "--log-every", "1"]
+ARGS = ["train", "action-expert", "--method", "wo_cls", "--synthetic", "--agent", "0", *FAST_TRAIN]
 
 
 def test_resume_refuses_other_settings_and_names_them(tmp_path: Path) -> None:

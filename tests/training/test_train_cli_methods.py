@@ -7,9 +7,9 @@ import pytest
 
 from clsdp.runs.layout import latest_checkpoint
 from clsdp.training.commands import train_command as run
+from helpers.cli import FAST_TRAIN
 
-COMMON = ["--synthetic", "--synthetic-samples", "4", "--batch-size", "2", "--steps", "1", "--warmup-steps", "0",
-          "--checkpoint-every", "1", "--log-every", "1"]
+COMMON = ["--synthetic", "--synthetic-samples", "4", "--steps", "1", *FAST_TRAIN]
 
 
 @pytest.mark.parametrize(("method", "run_dir"), [("wo_cls", "agent0/action-expert"), ("dp", "joint/action-expert")])

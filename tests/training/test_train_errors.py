@@ -9,22 +9,16 @@ from pathlib import Path
 import pytest
 
 from clsdp.cli import main
-from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.data.store import normalizer_path
-from helpers.cli import train_error
-from helpers.demo_files import write_demo_file
+from helpers.cli import FAST_TRAIN, train_error
+from helpers.demo_files import build_fake_store
 
-FAST = ["--method", "wo_cls", "--agent", "0", "--steps", "1", "--batch-size", "2", "--warmup-steps", "0",
-        "--checkpoint-every", "1", "--log-every", "1"]
+FAST = ["--method", "wo_cls", "--agent", "0", "--steps", "1", *FAST_TRAIN]
 
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("train_errors")
-    h5 = write_demo_file(root / "demos", steps=(20, 24))
-    out = root / "dataset.zarr"
-    build_dataset(BuildConfig(demos=(h5,), out=out, image_size=64, val_ratio=0.0))
-    return out
+    return build_fake_store(tmp_path_factory.mktemp("train_errors"))
 
 
 def _broken(dataset: Path, tmp_path: Path, remove: str) -> Path:

@@ -7,20 +7,17 @@ import torch
 
 from clsdp.config import ExperimentConfig
 from clsdp.constants import ACTION_DIM, INSTRUCTION, LOCAL_OBS_KEYS
-from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.methods import DeploySettings, get_method
 from clsdp.runs.checkpoints import load_stage_model
 from clsdp.runs.layout import latest_checkpoint
 from clsdp.training.data import dataset_num_agents, make_dataset
 from clsdp.training.loop import train
 from clsdp.training.stages import build_stage
-from helpers.demo_files import write_demo_file
+from helpers.demo_files import build_fake_store
 
 
 def test_train_both_stages_on_a_built_dataset(tmp_path: Path, tiny_cfg: ExperimentConfig) -> None:
-    h5 = write_demo_file(tmp_path / "demos", steps=(20, 24))
-    store = tmp_path / "dataset.zarr"
-    build_dataset(BuildConfig(demos=(h5,), out=store, image_size=48, val_ratio=0.0))
+    store = build_fake_store(tmp_path, image_size=48)
     ds, norm = make_dataset(store, 1, tiny_cfg.dims)  # stored 48 px, resized to 32 px on read
     assert dataset_num_agents(ds) == 2
     cfg = dataclasses.replace(

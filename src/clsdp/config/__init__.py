@@ -25,11 +25,12 @@ from clsdp.config.models import (
     ResNetConfig,
     UNetConfig,
 )
-from clsdp.config.presets import PRESETS, PresetName, cpu_preset, paper_preset
+from clsdp.config.presets import PRESETS, PresetName, cpu_preset, paper_preset, preset_image_size
 from clsdp.config.training import CADENCE_FIELDS, EMAConfig, TrainConfig
 
 __all__ = [
     "CADENCE_FIELDS", "PRESETS", "ActionExpertConfig", "PresetName", "ContextualizerConfig", "DiffusionConfig", "EMAConfig", "ExperimentConfig",
     "ImageHeadConfig", "PriorEncoderConfig", "ResNetConfig", "TaskDims", "TrainConfig", "UNetConfig",
-    "apply_overrides", "config_differences", "describe_differences", "dict_differences", "cpu_preset", "from_dict", "paper_preset", "save_config", "to_dict",
+    "apply_overrides", "config_differences", "describe_differences", "dict_differences", "cpu_preset", "from_dict", "paper_preset", "preset_image_size", "save_config",
+    "to_dict",
 ]

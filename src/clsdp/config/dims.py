@@ -25,7 +25,10 @@ class TaskDims:
     n_action_steps: int = 6
     """Actions executed from each chunk before re-planning."""
     image_size: int = 64
-    """Square side (pixels) of the agent's head-camera image."""
+    """Square side (pixels) of the agent's head-camera image as the policy reads it, the one home of
+    that size: a preset's value is the default of `clsdp data build` (and `quickstart`), which stores
+    the dataset at it; `clsdp train` trains at the dataset's (or `--image-size`) and records it in
+    every checkpoint's config.json; evaluation resizes each camera frame to the checkpoint's."""
     action_dim: int = ACTION_DIM
     """d_a: 7 absolute arm-joint targets + gripper."""
     state_dim: int = QPOS_DIM

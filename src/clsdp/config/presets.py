@@ -94,3 +94,9 @@ def paper_preset() -> ExperimentConfig:
 
 PRESETS: dict[str, Callable[[], ExperimentConfig]] = {"cpu": cpu_preset, "paper": paper_preset}
 PresetName = Literal[tuple(PRESETS)]  # type: ignore[valid-type]  # the CLI's choices
+
+
+def preset_image_size(preset: str = "cpu") -> int:
+    """The policy image side `preset` trains at (its `TaskDims.image_size`): the default image size of
+    `clsdp data build` and `clsdp quickstart`, which `clsdp train` then reads from the dataset."""
+    return PRESETS[preset]().dims.image_size

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import zarr
 
+from clsdp.config.presets import preset_image_size
 from clsdp.constants import ACTION, ACTION_DIM, OBS_STATE, PRIV_FUTURE_STATES, PRIV_OBJECT_POSE, QPOS_DIM, agent_uid
 from clsdp.data import store as layout
 from clsdp.data.build_geometry import geometry_meta, write_geometry
@@ -62,8 +63,9 @@ class BuildConfig:
     """Demo .h5 files, or folders searched recursively for them (each needs its .json sidecar)."""
     out: Path
     """Dataset to write, a zarr directory store (e.g. data/LiftBarrier.zarr)."""
-    image_size: int = 64
-    """Side h = w of the stored square images."""
+    image_size: int = dataclasses.field(default_factory=preset_image_size)
+    """Side h = w of the stored square images, recorded in the store's metadata: the policy image size
+    `clsdp train` trains at (default: the cpu preset's `TaskDims.image_size`)."""
     max_episodes: int | None = None
     """Keep only the first N episodes (sorted files, then json order); default keeps all."""
     val_ratio: float = 0.02

@@ -1,4 +1,8 @@
-"""Build a task env by name, with input checks that fail early and say what is wrong."""
+"""Build a task env by name, with input checks that fail early and say what is wrong.
+
+It also drops, in the process that builds the env, the ManiSkill warnings that tell a user
+nothing (`clsdp.envs.quiet`).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from clsdp.envs.quiet import quiet_simulator_logs
 from clsdp.envs.registry import task_spec
 
 DEPTH_OBS_MODE = "rgb+depth"
@@ -55,6 +60,8 @@ def make_env(
     if obs_mode not in OBS_MODES:
         raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
     import clsdp.envs.tasks  # noqa: F401  (registers the gym ids)
+
+    quiet_simulator_logs()
 
     if camera_size is not None:
         height, width = camera_size

@@ -1,8 +1,10 @@
 """Roll a team of policies out on fixed evaluation seeds, across worker processes.
 
 Each episode: reset with its seed, reset the team, then at every control step the team acts
-(a policy re-plans once its executed actions run out) and success is checked. `success_once`
-is success at any step (RoboFactory's metric); an episode ends at the task's max_episode_steps
+(a policy re-plans once its executed actions run out) and success is checked; `TeamInEnv` is
+that team reset and that step, from the env's observation to its joint action, which
+`clsdp.api` drives in a user's own loop too. `success_once` is success at any step
+(RoboFactory's metric); an episode ends at the task's max_episode_steps
 or `hold_after_success` steps after the first success, and `success_at_end` is success at that
 last step. Every boolean condition the task's `evaluate()` reports (success, RoboFactory's
 `success_original`, sub-conditions such as grasped or lifted) is tracked: `first_steps` holds the
@@ -28,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import torch
 
 from clsdp.envs.base import camera_uids
@@ -130,12 +133,33 @@ def agent_generators(seed: int, num_agents: int) -> list[torch.Generator]:
     return [torch.Generator().manual_seed(seed * 16 + i) for i in range(num_agents)]
 
 
+@dataclass
+class TeamInEnv:
+    """A team acting in one env, episode by episode: the evaluation's reset and step of the team,
+    shared by `run_episode` and `clsdp.api.DeployedTeam`."""
+
+    team: Team
+    env: gym.Env
+    generators: list[torch.Generator] = field(default_factory=list, init=False)
+
+    def reset(self, seed: int) -> None:
+        """Start episode `seed`: empty every policy's history and action queue, and seed its diffusion
+        noise by (seed, agent) (`agent_generators`)."""
+        self.team.reset()
+        self.generators = agent_generators(seed, self.team.num_agents)
+
+    def act(self, obs: dict | None) -> dict[str, np.ndarray]:
+        """The env's observation (from `env.reset` / `env.step`; None: a step no policy reads) ->
+        {panda-i: (8,) action}, each decentralized policy reading only its agent's local view."""
+        return self.team.act(self.env, obs, self.generators)
+
+
 def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResult:
     """One evaluation episode on an existing env and team."""
     obs, info = reset_episode(env, seed)
     require_success_checks(info, settings.task)  # ManiSkill's reset info holds evaluate()'s keys
-    team.reset()
-    generators = agent_generators(seed, team.num_agents)
+    acting = TeamInEnv(team, env)
+    acting.reset(seed)
     limit = settings.max_steps or task_spec(settings.task).max_episode_steps
     record = is_recorded(settings, seed)
     cameras = camera_uids(team.num_agents, env.unwrapped.global_camera) if record else []
@@ -144,7 +168,7 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
     success, steps = False, 0
     observed = True
     while steps < limit:
-        action = team.act(env, obs if observed else None, generators)
+        action = acting.act(obs if observed else None)
         observed = record or settings.render_every_step or team.reads_next_observation()
         if not observed:
             env.unwrapped.skip_sensor_data_once()

@@ -1,7 +1,9 @@
 """Load a trained (or exported) run's deployed policies as the `Team` its method's spec drives.
 
 `TeamLoader` is picklable, so each evaluation worker process loads the team once; `describe`
-loads it in the parent first, so a bad run fails before any worker starts.
+loads it in the parent first, so a bad run fails before any worker starts. `TeamLoader.from_run`
+reads the method and the team size from the run's own checkpoints (`deployed_method`), for
+callers that are given a run folder only (`clsdp.api.load_team`).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from typing import Any
 from clsdp.config import to_dict
 from clsdp.constants import ACTION_DIM
 from clsdp.envs.registry import task_spec
-from clsdp.methods import DeploySettings, MethodSpec, get_method
+from clsdp.methods import DeploySettings, MethodSpec, get_method, method_of
 from clsdp.methods.team import Team
 from clsdp.models.policy import ChunkedPolicy
 from clsdp.runs.checkpoints import (
@@ -24,7 +26,15 @@ from clsdp.runs.checkpoints import (
     load_stage_model,
     read_checkpoint_config,
 )
-from clsdp.runs.layout import CAMERA_HW, DATASET_FINGERPRINT, DEPLOYMENT_MANIFEST, TRAINED_TASK, policy_run_dirs
+from clsdp.runs.layout import (
+    CAMERA_HW,
+    DATASET_FINGERPRINT,
+    DEPLOYMENT_MANIFEST,
+    TRAINED_TASK,
+    latest_checkpoint,
+    policy_run_dirs,
+    stage_run_dirs,
+)
 
 
 def load_policies(run_root: Path, spec: MethodSpec, num_agents: int, settings: DeploySettings = DeploySettings(),
@@ -107,10 +117,44 @@ def trained_dataset_fingerprint(run_root: Path, spec: MethodSpec, num_agents: in
 
 def check_camera(run_root: Path, spec: MethodSpec, num_agents: int, camera_hw: tuple[int, int]) -> None:
     """Refuse an evaluation camera size that differs from the one the policies were trained on."""
-    trained = trained_camera_hw(run_root, spec, num_agents)
-    if trained is not None and tuple(camera_hw) != trained:
-        raise ValueError(f"camera {camera_hw[0]}x{camera_hw[1]} (--camera-height/--camera-width) differs from the "
-                         f"{trained[0]}x{trained[1]} demo cameras the policies of {run_root} were trained on")
+    refuse_other_camera(trained_camera_hw(run_root, spec, num_agents), camera_hw, run_root,
+                        f"camera {camera_hw[0]}x{camera_hw[1]} (--camera-height/--camera-width)")
+
+
+def refuse_other_camera(trained: tuple[int, int] | None, camera_hw: tuple[int, int], run_root: Path, what: str) -> None:
+    """Raise ValueError when `camera_hw` is not `trained` (the run's recorded demo cameras; None:
+    unrecorded); `what` opens the message."""
+    if trained is not None and tuple(camera_hw) != tuple(trained):
+        raise ValueError(f"{what} differs from the {trained[0]}x{trained[1]} demo cameras the policies of {run_root} "
+                         "were trained on")
+
+
+def deployed_method(run_root: Path) -> tuple[str, int]:
+    """(method name, number of agents) of the deployed policies under a run root (`clsdp train
+    --out` or `clsdp export --out`), read from the configs of their latest checkpoints.
+
+    Raises FileNotFoundError naming `run_root` when it holds no deployed policy's checkpoint, and
+    ValueError when its policies are of several methods or team sizes.
+    """
+    root = Path(run_root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: no such run folder")
+    found = set()
+    for run_dir in stage_run_dirs(root):
+        ckpt = latest_checkpoint(run_dir)
+        if ckpt is None:
+            continue
+        cfg, raw = read_checkpoint_config(ckpt)
+        spec = method_of(cfg)
+        if raw.get("stage") == spec.policy_stage:
+            found.add((spec.name, cfg.dims.num_agents))
+    if not found:
+        raise FileNotFoundError(f"{root} is not a trained run: it holds no deployed policy's checkpoint "
+                                "(agent<i>/<stage>/checkpoints/step_*/ or joint/<stage>/checkpoints/step_*/, "
+                                "as `clsdp train --out` and `clsdp export --out` write them)")
+    if len(found) > 1:
+        raise ValueError(f"{root} holds policies of several methods or team sizes {sorted(found)}: one run per folder")
+    return found.pop()
 
 
 @dataclass(frozen=True)
@@ -121,6 +165,12 @@ class TeamLoader:
     method: str
     num_agents: int
     settings: DeploySettings = DeploySettings()
+
+    @classmethod
+    def from_run(cls, run_dir: Path, settings: DeploySettings = DeploySettings()) -> TeamLoader:
+        """The loader of a run folder's team, with the method and team size its checkpoints record."""
+        method, num_agents = deployed_method(run_dir)
+        return cls(Path(run_dir), method, num_agents, settings)
 
     @property
     def spec(self) -> MethodSpec:

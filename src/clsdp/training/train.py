@@ -14,6 +14,10 @@ or one per agent (<out>/agent<i>/<stage>/), which windows it trains on (`data_vi
 first is built from the latest checkpoint of the stage before it (under `--contextualizer-run`
 or `--out`). All methods share the preset's hyperparameters and the one training loop; the
 method is recorded in every checkpoint's config.json.
+
+The policy image side is `TaskDims.image_size` of the config (`image_size_to_train`): the one
+`clsdp data build --image-size` stored in the dataset unless `--image-size` says otherwise; it is
+recorded in every checkpoint's config.json, which `clsdp eval` resizes the cameras by.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from accelerate import Accelerator
 
 from clsdp.atomic import atomic_write, check_output_folder
 from clsdp.config import PRESETS, ExperimentConfig, PresetName, apply_overrides, describe_differences
+from clsdp.data.store import META_ATTR, DatasetStore
 from clsdp.locks import writing
 from clsdp.methods import DEFAULT_METHOD, MethodName, MethodSpec, StageName, configure, get_method
 from clsdp.methods.spec import DataView
@@ -65,6 +70,11 @@ class TrainJob:
     synthetic_samples: int = 256
     synthetic_agents: int = 2
     preset: PresetName = "cpu"
+    image_size: int | None = None
+    """Policy image side in pixels (`TaskDims.image_size`, recorded in every checkpoint's config.json).
+    Default: the run's it continues (--resume, or the stage before), else the dataset's (`clsdp data
+    build --image-size`), else (--synthetic) the preset's. A size below the dataset's is downscaled
+    on read; one above it is refused."""
     agent: str = "all"
     """Agent index, or `all`."""
     pretrained_path: str | None = None
@@ -96,9 +106,13 @@ _TRAIN_OVERRIDES = ("steps", "epochs", "batch_size", "lr", "warmup_steps", "chec
                     "seed", "num_workers")
 
 
-def experiment_config(job: TrainJob, spec: MethodSpec, num_agents: int, object_pose_dim: int = 0) -> ExperimentConfig:
-    """The preset for the task's data as `spec`'s method, with the job's overrides on this stage's TrainConfig."""
-    preset = PRESETS[job.preset]().with_dims(num_agents=num_agents, object_pose_dim=object_pose_dim)
+def experiment_config(job: TrainJob, spec: MethodSpec, num_agents: int, object_pose_dim: int = 0,
+                      image_size: int | None = None) -> ExperimentConfig:
+    """The preset for the task's data as `spec`'s method (at `image_size`, None: the preset's), with the
+    job's overrides on this stage's TrainConfig."""
+    preset = PRESETS[job.preset]()
+    preset = preset.with_dims(num_agents=num_agents, object_pose_dim=object_pose_dim,
+                              image_size=image_size or preset.dims.image_size)
     cfg = configure(preset, spec.name)
     if job.pretrained_path:
         enc = dataclasses.replace(cfg.contextualizer.prior_encoders, pretrained_path=job.pretrained_path)
@@ -137,6 +151,49 @@ def _check_resume(job: TrainJob, spec: MethodSpec, run_dir: Path, cfg: Experimen
             shown = describe_differences(differences, "{path} = {old!r} there, {new!r} now")
             raise TrainError(f"--resume: {last} was trained with other settings ({shown}): resume with "
                              f"its settings, or delete {run_dir} to train it again")
+
+
+def _continued_checkpoint(job: TrainJob, spec: MethodSpec, agent: int | None) -> Path | None:
+    """The checkpoint a job goes on from: the run it resumes, else the stage before's (None: neither)."""
+    last = latest_checkpoint(stage_run_dir(job.out, spec, job.stage, agent)) if job.resume else None
+    previous = spec.previous_stage(job.stage)
+    if last is None and previous is not None:
+        last = latest_checkpoint(stage_run_dir(job.contextualizer_run or job.out, spec, previous, agent))
+    return last
+
+
+def image_size_to_train(job: TrainJob, spec: MethodSpec, agent: int | None, stored: int | None) -> int:
+    """The policy image side `job` trains at: --image-size, else the one of the checkpoint it goes on
+    from, else the dataset's `stored` one, else (synthetic data, `stored` None) the preset's."""
+    if job.image_size is not None:
+        return job.image_size
+    continued = _continued_checkpoint(job, spec, agent)
+    if continued is not None:
+        return read_checkpoint_config(continued)[0].dims.image_size
+    return stored if stored is not None else PRESETS[job.preset]().dims.image_size
+
+
+def _check_image_size(job: TrainJob, cfg: ExperimentConfig, stored: int | None) -> None:
+    """Refuse a policy image size that the --image-size option and the config's overrides disagree on,
+    or that the dataset's stored images are too small for."""
+    size = cfg.dims.image_size
+    if job.image_size is not None and size != job.image_size:
+        raise TrainError(f"--image-size {job.image_size} and --override dims.image_size={size} disagree: give one")
+    if stored is not None and size > stored:
+        raise TrainError(f"policy image size {size} px is above the {stored} px images that --dataset {job.dataset} "
+                         f"stores (`image_size` of its {META_ATTR!r} metadata in {Path(job.dataset) / '.zattrs'}): "
+                         f"rebuild it with `clsdp data build --image-size {size}`, or train at --image-size {stored}")
+
+
+def _check_previous_image_size(previous: Path | None, cfg: ExperimentConfig) -> None:
+    """Refuse to build a stage on an earlier stage trained at another image size."""
+    if previous is None:
+        return
+    trained = read_checkpoint_config(previous)[0].dims.image_size
+    if trained != cfg.dims.image_size:
+        raise TrainError(f"{previous} was trained at image size {trained} px (`dims.image_size` in its config.json), "
+                         f"this stage at {cfg.dims.image_size} px: give --image-size {trained}, or train that "
+                         f"stage again at {cfg.dims.image_size} px")
 
 
 def _previous_checkpoint(job: TrainJob, spec: MethodSpec, agent: int | None) -> Path | None:
@@ -188,6 +245,7 @@ def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int
     _check_resume(job, spec, run_dir, cfg, data)
     previous = _previous_checkpoint(job, spec, agent)
     _check_same_data(previous, data, job.dataset, "train that stage again on this dataset")
+    _check_previous_image_size(previous, cfg)
     seed_initialization(spec.train_config(cfg, job.stage).seed, agent)
     stage = build_stage(job.stage, cfg, data.normalizer, previous)
     stage = dataclasses.replace(stage, extra_config={**stage.extra_config, **data.provenance})
@@ -208,6 +266,7 @@ def run_training(job: TrainJob, accelerator: Accelerator | None = None) -> list[
     check_output_folder(job.out, "--out")
     if job.preset not in PRESETS:
         raise TrainError(f"preset {job.preset!r}: choose one of {', '.join(PRESETS)}")
+    stored = None  # the dataset's image side
     if job.synthetic:
         num_agents, object_pose_dim = job.synthetic_agents, 0
         job = dataclasses.replace(job, dataset=None)
@@ -216,10 +275,13 @@ def run_training(job: TrainJob, accelerator: Accelerator | None = None) -> list[
     elif not Path(job.dataset).is_dir():
         raise TrainError(f"--dataset {job.dataset}: no such folder (build one with `clsdp data build`)")
     else:
-        first = open_training_data(job.dataset, DataView.OWN, 0, PRESETS[job.preset]().dims).train
+        stored = DatasetStore.open(job.dataset).meta.image_size
+        dims = dataclasses.replace(PRESETS[job.preset]().dims, image_size=stored)
+        first = open_training_data(job.dataset, DataView.OWN, 0, dims).train
         num_agents, object_pose_dim = dataset_num_agents(first), dataset_object_pose_dim(first)
-    cfg = experiment_config(job, spec, num_agents, object_pose_dim)
     agents = _agents(job, spec, num_agents)
+    cfg = experiment_config(job, spec, num_agents, object_pose_dim, image_size_to_train(job, spec, agents[0], stored))
+    _check_image_size(job, cfg, stored)
     acc = accelerator or make_accelerator()
     with ExitStack() as held:
         if acc.is_main_process:  # one writer per stage folder; a DDP job's processes are that one writer

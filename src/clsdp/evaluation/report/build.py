@@ -1,0 +1,143 @@
+"""Builds a `Report` (the model in `model.py`) from loaded results files and attention files.
+
+Groups the results by (task, method), refuses what does not belong in the tables (unregistered or
+diagnostic methods, demo seeds, mixed seed splits, latent analyses, duplicates, conflicting labels)
+with a `ReportError`, and computes Table II (also under RoboFactory's original checks), Table III,
+the progress table and the paired section. Reads `clsdp analyze attention` JSON files; writes nothing.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from statistics import fmean
+
+from clsdp.envs.registry import TASK_SPECS
+from clsdp.evaluation.metrics import SuccessKey, condition_progress, holm_adjusted, paired_outcome, parameter_efficiency
+from clsdp.evaluation.report.cells import ReportError, method_order, success_cell
+from clsdp.evaluation.report.model import (
+    AGENT_GROUPS,
+    REFERENCE_METHOD,
+    AttentionRow,
+    EfficiencyRow,
+    GroupEfficiency,
+    MethodRow,
+    PairedCell,
+    Report,
+)
+from clsdp.evaluation.results import EvalResults
+from clsdp.methods import METHODS
+
+ATTENTION_SCHEMA = "clsdp.attention/1"
+
+
+def load_attention(paths: Sequence[Path]) -> tuple[AttentionRow, ...]:
+    """Read `clsdp analyze attention` JSON files (sorted by path); ReportError names a bad one."""
+    rows = []
+    for path in sorted(Path(p) for p in paths):
+        try:
+            data = json.loads(path.read_text())
+            if data.get("schema") != ATTENTION_SCHEMA:
+                raise ValueError(f"schema {data.get('schema')!r} is not {ATTENTION_SCHEMA!r}")
+            agents = data["agents"]
+            rows.append(AttentionRow(str(path), data["task"], data["method_label"],
+                                     fmean(a["text_mass"] for a in agents), fmean(a["image_mass"] for a in agents),
+                                     float(data["delta"]), int(data["seeds"]), int(data["instructions"])))
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise ReportError(f"{path}: not an attention result ({error})") from None
+    return tuple(rows)
+
+
+def _efficiency(row: MethodRow, by_task: dict[str, EvalResults], with_training_only: bool) -> EfficiencyRow:
+    groups = {}
+    for num_agents, group_tasks in AGENT_GROUPS.items():
+        tasks = tuple(t for t in group_tasks if t in row.cells)
+        if not tasks:
+            continue
+        params = [by_task[t].parameters for t in tasks]
+        counts = [p.deployment + (p.training_only if with_training_only else 0) for p in params]
+        success = [row.cells[t].percent for t in tasks]
+        groups[num_agents] = GroupEfficiency(tasks, len(group_tasks), fmean(success), fmean(counts),
+                                             parameter_efficiency(success, fmean(counts)))
+    return EfficiencyRow(row.method, row.label, with_training_only, groups)
+
+
+def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "success_once") -> Report:
+    """Group results by (task, method) and compute both tables; raises ReportError."""
+    if not loaded:
+        raise ReportError("no results files (schema clsdp.eval/2) found")
+    loaded = sorted(loaded, key=lambda item: item[0].as_posix())
+    by_method: dict[str, dict[str, tuple[str, EvalResults]]] = {}
+    split_file, split_of = loaded[0]
+    for path, results in loaded:
+        if results.method not in METHODS:
+            raise ReportError(f"{path}: method {results.method!r} is not a registered method "
+                              f"(one of {', '.join(METHODS)})")
+        if METHODS[results.method].diagnostic:
+            raise ReportError(f"{path}: method {results.method!r} reads privileged simulator state (a diagnostic); "
+                              "it does not belong in the tables")
+        if results.seed_split == "demo":
+            raise ReportError(f"{path}: evaluated on the demo (training) seeds, a diagnostic that "
+                              "does not belong in the tables; evaluate on the evaluation seeds")
+        if results.seed_split != split_of.seed_split:
+            raise ReportError(f"{path}: evaluated on the {results.seed_split} seeds, {split_file} on the "
+                              f"{split_of.seed_split} seeds; a report's tables use one seed split")
+        if results.config.get("latent_from", "sample") != "sample":
+            raise ReportError(f"{path}: deployed with latent_from={results.config['latent_from']!r}, an analysis "
+                              "that does not belong in the tables; the method deploys z as a sample of its prior")
+        tasks = by_method.setdefault(results.method, {})
+        if results.task in tasks:
+            raise ReportError(f"{path}: a second result for ({results.task}, {results.method}); "
+                              f"the first is {tasks[results.task][0]}")
+        label_file, first = next(iter(tasks.values()), (str(path), results))
+        if first.method_label != results.method_label:
+            raise ReportError(f"{path}: method_label {results.method_label!r} of method {results.method!r} "
+                              f"differs from {first.method_label!r} in {label_file}")
+        tasks[results.task] = (str(path), results)
+    table_ii, table_iii, original = [], [], []
+    has_original = key != "success_original_once" and all(
+        e.success_original_once is not None for _, r in loaded for e in r.episodes)
+    for method in method_order(by_method):
+        entries = by_method[method]
+        by_task = {t: r for t, (_, r) in entries.items()}
+        label = next(iter(by_task.values())).method_label
+        row = _method_row(method, label, entries, key)
+        table_ii.append(row)
+        if has_original:
+            original.append(_method_row(method, label, entries, "success_original_once"))
+        table_iii.append(_efficiency(row, by_task, with_training_only=False))
+        if any(r.parameters.training_only for r in by_task.values()):
+            table_iii.append(_efficiency(row, by_task, with_training_only=True))
+    progress = tuple((t, by_method[m][t][1].method_label, tuple(condition_progress(by_method[m][t][1].episodes)))
+                     for t in TASK_SPECS for m in method_order(by_method)
+                     if t in by_method[m] and any(e.first_steps for e in by_method[m][t][1].episodes))
+    return Report(key, tuple((str(p), r) for p, r in loaded), tuple(table_ii), tuple(table_iii), tuple(original),
+                  progress, paired=_paired(by_method, table_ii, key))
+
+
+def _paired(by_method: dict[str, dict[str, tuple[str, EvalResults]]], table_ii: Sequence[MethodRow],
+            key: SuccessKey) -> tuple[PairedCell, ...]:
+    """REFERENCE_METHOD against every other method (Table II's cells, in its order), task by task, where
+    both ran the same seeds."""
+    rows = {row.method: row for row in table_ii}
+    if REFERENCE_METHOD not in rows:
+        return ()
+    reference = rows[REFERENCE_METHOD]
+    pairs = []
+    for task, ref_cell in reference.cells.items():
+        ref = by_method[REFERENCE_METHOD][task][1]
+        seeds = sorted(e.seed for e in ref.episodes)
+        for row in table_ii:
+            if row is reference or task not in row.cells:
+                continue
+            other = by_method[row.method][task][1]
+            if sorted(e.seed for e in other.episodes) == seeds:
+                pairs.append((task, row.label, ref_cell, row.cells[task],
+                              paired_outcome(ref.episodes, other.episodes, key)))
+    adjusted = holm_adjusted([outcome.p_value for *_, outcome in pairs])
+    return tuple(PairedCell(*pair, p_holm=p) for pair, p in zip(pairs, adjusted, strict=True))
+
+
+def _method_row(method: str, label: str, entries: dict[str, tuple[str, EvalResults]], key: SuccessKey) -> MethodRow:
+    return MethodRow(method, label, {t: success_cell(entries[t][0], entries[t][1], key) for t in TASK_SPECS if t in entries})
