@@ -32,5 +32,7 @@ fi
 # The CPU build of torch first: a bare `torch` requirement would pull a multi-GB CUDA build.
 .venv/bin/python -m pip install -q torch==2.13.0
 .venv/bin/python -m pip install -q -r requirements.lock
+# The `ray` extra (clsdp benchmark --executor ray, docs/cluster.md), which its tests need; CLSDP_NO_RAY=1 leaves it out.
+[ "${CLSDP_NO_RAY:-0}" = 1 ] || .venv/bin/python -m pip install -q -r requirements-ray.lock
 .venv/bin/python -m pip install -q --no-deps -e .
 echo "setup done: $(.venv/bin/python -c 'import clsdp, torch, mani_skill; print("clsdp", clsdp.__version__, "torch", torch.__version__, "mani_skill", mani_skill.__version__)')"

@@ -8,6 +8,10 @@ still needed; `runner.py` runs the steps still to do as `clsdp` subprocesses, pe
 side, and appends every start and end to the timeline (`timeline.py`; each run's machine from
 `machine.py`); `cost.py` estimates each
 step's hours from a calibrated per-step model, and `summary.py` prints the plan (`--plan`).
+`--executor ray` runs the same steps as Ray tasks on a cluster instead (docs/cluster.md): `dag.py`
+makes the task graph with each task's resources, `ray_runner.py` (the only module that imports
+Ray) submits it, each task doing its step with the runner's `execute_step`, and `eval_parts.py`
+splits an evaluation into parts and merges their results files.
 
     from clsdp.benchmark import BenchmarkPaths, load_config, make_plan, run_benchmark
     config = load_config("cpu")

@@ -10,6 +10,9 @@ evaluation use `workers` worker processes of one thread. The report is regenerat
 every finished cell and at the end. Every start and end goes to the timeline
 (`clsdp.benchmark.timeline`); Ctrl-C or SIGTERM stops the running processes, records the attempt
 as interrupted and leaves every finished output in place, so the next run resumes.
+
+`execute_step` is one step's work on this machine, whichever executor calls it: this module's
+`Runner`, one step after the other, or `clsdp.benchmark.ray_runner`, which runs it in a Ray task.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from clsdp.benchmark.checks import check_report, check_training, expected_report
 from clsdp.benchmark.config import BenchmarkConfig, TaskRecipe
 from clsdp.benchmark.machine import describe_machine
 from clsdp.benchmark.plan import Plan, Status, make_plan
-from clsdp.benchmark.steps import BenchmarkPaths, Step, geometry_methods
+from clsdp.benchmark.steps import BenchmarkPaths, Part, Step, geometry_methods
 from clsdp.benchmark.timeline import Timeline
 from clsdp.evaluation.report import ReportError, make_report
 from clsdp.evaluation.results import ResultsFileError, load_results, save_results
@@ -117,18 +120,25 @@ def train_job(step: Step, agent: int | None, config: BenchmarkConfig, paths: Ben
     return Job(tuple(argv), paths.log(step, agent), threads=threads)
 
 
-def eval_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths) -> Job:
+def eval_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths, part: Part | None = None) -> Job:
+    """The cell's evaluation, or one `part` of its seeds (into its part file, with at most as many
+    workers as it has episodes and the video episodes that fall in it)."""
     recipe, size = config.recipe(step.task), str(config.camera_size)
+    block = part or Part(0, 1, 0, recipe.eval_episodes)
+    out = paths.results_file(step.task, step.method) if part is None else paths.eval_part_file(step.task, step.method, part)
+    workers = config.workers if part is None else min(config.workers, part.episodes)
     argv = ["eval", "--task", step.task, "--method", step.method, "--checkpoint", str(paths.run_root(step.task, step.method)),
-            "--episodes", str(recipe.eval_episodes), "--workers", str(config.workers), "--camera-height", size,
+            "--episodes", str(block.episodes), "--workers", str(workers), "--camera-height", size,
             "--camera-width", size, "--seed-split", config.seed_split, "--overwrite",  # the plan chose to (re)make it
-            "--out", str(paths.results_file(step.task, step.method))]
+            "--out", str(out)]
+    if block.offset:
+        argv += ["--seed-offset", str(block.offset)]
     if recipe.horizon is not None:
         argv += ["--max-steps", str(recipe.horizon)]
-    videos = [str(i) for i in config.video_episodes if i < recipe.eval_episodes]
+    videos = [str(i - block.offset) for i in config.video_episodes if block.offset <= i < block.offset + block.episodes]
     if videos:
         argv += ["--video-episodes", *videos]
-    return Job(tuple(argv), paths.log(step))
+    return Job(tuple(argv), paths.log(step, part=part))
 
 
 def step_jobs(step: Step, status: Status, config: BenchmarkConfig, paths: BenchmarkPaths) -> list[Job]:
@@ -225,12 +235,14 @@ def _logged_step(path: Path) -> int:
         return 0
 
 
-def record_provenance(path: Path, command: str, config: BenchmarkConfig, recipe: TaskRecipe, invocation: str) -> None:
-    """Add the `clsdp eval` command and the benchmark (name, file, recipe) to a results file's config."""
+def record_provenance(path: Path, command: str, config: BenchmarkConfig, recipe: TaskRecipe, invocation: str,
+                      parts: tuple[str, ...] = ()) -> None:
+    """Add the `clsdp eval` command and the benchmark (name, file, recipe) to a results file's config;
+    `parts`: the commands of the parts it was evaluated in, when it was split (`eval_parts.py`)."""
     results = load_results(path)
     benchmark = {"name": config.name, "file": config.source, "invocation": invocation, "preset": config.preset,
                  "camera_size": config.camera_size, "workers": config.workers, "seed": config.seed,
-                 "recipe": dataclasses.asdict(recipe)}
+                 "recipe": dataclasses.asdict(recipe), **({"eval_parts": list(parts)} if parts else {})}
     save_results(dataclasses.replace(results, config={**results.config, "command": command, "benchmark": benchmark}),
                  path)
 
@@ -243,7 +255,7 @@ def write_report(paths: BenchmarkPaths) -> None:
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
+def sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM raises KeyboardInterrupt (so running processes are stopped and the attempt recorded)."""
     def handler(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
@@ -251,12 +263,12 @@ def _sigterm_as_interrupt() -> Iterator[None]:
     previous = signal.signal(signal.SIGTERM, handler)
     try:
         yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    finally:  # None: a handler installed outside Python (Ray's), which cannot be put back from here
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 @contextlib.contextmanager
-def _lock(paths: BenchmarkPaths) -> Iterator[None]:
+def lock_output(paths: BenchmarkPaths) -> Iterator[None]:
     """One runner per output folder at a time."""
     paths.output_root.mkdir(parents=True, exist_ok=True)
     with contextlib.ExitStack() as stack:
@@ -265,6 +277,42 @@ def _lock(paths: BenchmarkPaths) -> Iterator[None]:
         except OutputInUse:
             raise BenchmarkError(f"another `{PROGRAM} benchmark` is running on {paths.output_root}") from None
         yield
+
+
+def refuse_conflicts(plan: Plan) -> None:
+    """BenchmarkError naming the first needed output that conflicts with the recipe (nothing runs)."""
+    conflicts = plan.conflicts()
+    if conflicts:
+        more = f" (and {len(conflicts) - 1} more: see --plan)" if len(conflicts) > 1 else ""
+        raise BenchmarkError(f"{conflicts[0].id}: {plan.status[conflicts[0].id].detail}{more}")
+
+
+def report_due(paths: BenchmarkPaths) -> bool:
+    """Whether the report step has something to do: there are results, and the report on disk is not theirs."""
+    return expected_report(paths) is not None and not check_report(paths).complete
+
+
+def execute_step(step: Step, status: Status, config: BenchmarkConfig, paths: BenchmarkPaths, invocation: str,
+                 on_poll: Callable[[], None] = lambda: None) -> None:
+    """Do one step of the plan (`status`: its status there) on this machine, whichever executor runs
+    it: its `clsdp` subprocesses (a training's runs `config.workers` at a time), then what the step
+    checks or records (a training's final checkpoints; an evaluation's provenance); the report in-process."""
+    if step.kind == "report":
+        write_report(paths)
+        return
+    jobs = step_jobs(step, status, config, paths)
+    limit = config.workers if step.kind == "train" else 1
+    run_jobs(jobs, limit, on_poll)
+    if step.kind == "train":
+        recipe = config.recipe(step.task)
+        for agent in status.agents:
+            check = check_training(recipe, step, agent, paths, config.preset)
+            if not check.complete:
+                raise BenchmarkError(f"{step.id}: the run finished but its latest checkpoint is at step {check.detail}")
+    if step.kind == "eval":
+        (job,) = jobs
+        record_provenance(paths.results_file(step.task, step.method), job.command, config, config.recipe(step.task),
+                          invocation)
 
 
 class Runner:
@@ -278,10 +326,7 @@ class Runner:
 
     def run(self) -> list[str]:
         """Run every step to do; return the ids of the steps that ran."""
-        conflicts = self.plan.conflicts()
-        if conflicts:
-            more = f" (and {len(conflicts) - 1} more: see --plan)" if len(conflicts) > 1 else ""
-            raise BenchmarkError(f"{conflicts[0].id}: {self.plan.status[conflicts[0].id].detail}{more}")
+        refuse_conflicts(self.plan)
         todo = self.plan.todo()
         if not todo:
             self.console.print(f"benchmark {self.config.name}: every step is done")
@@ -289,7 +334,7 @@ class Runner:
         ran: list[str] = []
         columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                    TimeElapsedColumn())
-        with _lock(self.paths), _sigterm_as_interrupt(), Progress(*columns, console=self.console) as progress:
+        with lock_output(self.paths), sigterm_as_interrupt(), Progress(*columns, console=self.console) as progress:
             self.timeline.append("run", f"{self.invocation} (commit {git_commit()[:12]}; {describe_machine()})")
             overall = progress.add_task(f"benchmark {self.config.name}", total=len(todo))
             for step in todo:
@@ -299,56 +344,24 @@ class Runner:
         return ran
 
     def _run_step(self, step: Step, status: Status, progress: Progress) -> bool:
-        if step.kind == "report" and (expected_report(self.paths) is None or check_report(self.paths).complete):
+        if step.kind == "report" and not report_due(self.paths):
             return False  # no results yet, or regenerated after the last cell already
-        start = time.perf_counter()
-        self.timeline.append("start", step.id)
         task = progress.add_task(step.label, total=None)
         try:
-            self._execute(step, status, progress, task)
-        except KeyboardInterrupt:
-            self.timeline.append("interrupted", step.id, time.perf_counter() - start)
-            raise
-        except BaseException:
-            self.timeline.append("failed", step.id, time.perf_counter() - start)
-            raise
+            with self.timeline.attempt(step.id) as attempt:
+                execute_step(step, status, self.config, self.paths, self.invocation,
+                             self._poller(step, status, progress, task))
         finally:
             progress.remove_task(task)
-        seconds = time.perf_counter() - start
-        self.timeline.append("done", step.id, seconds)
-        progress.console.print(f"{step.label}: done in {seconds / 60:.1f} min")
+        progress.console.print(f"{step.label}: done in {attempt.seconds / 60:.1f} min")
         if step.kind == "eval":
             self._report(progress)
         return True
 
     def _report(self, progress: Progress) -> None:
-        start = time.perf_counter()
-        self.timeline.append("start", "report")
-        try:
+        with self.timeline.attempt("report"):
             write_report(self.paths)
-        except BaseException:
-            self.timeline.append("failed", "report", time.perf_counter() - start)
-            raise
-        self.timeline.append("done", "report", time.perf_counter() - start)
         progress.console.print(f"report: {self.paths.report}.md")
-
-    def _execute(self, step: Step, status: Status, progress: Progress, task: int) -> None:
-        if step.kind == "report":
-            write_report(self.paths)
-            return
-        jobs = step_jobs(step, status, self.config, self.paths)
-        limit = self.config.workers if step.kind == "train" else 1
-        run_jobs(jobs, limit, self._poller(step, status, progress, task))
-        if step.kind == "train":
-            recipe = self.config.recipe(step.task)
-            for agent in status.agents:
-                check = check_training(recipe, step, agent, self.paths, self.config.preset)
-                if not check.complete:
-                    raise BenchmarkError(f"{step.id}: the run finished but its latest checkpoint is at step {check.detail}")
-        if step.kind == "eval":
-            (job,) = jobs
-            record_provenance(self.paths.results_file(step.task, step.method), job.command, self.config,
-                              self.config.recipe(step.task), self.invocation)
 
     def _poller(self, step: Step, status: Status, progress: Progress, task: int) -> Callable[[], None]:
         """Updates the step's progress bar from its outputs (training steps, recorded or re-rendered demos)."""

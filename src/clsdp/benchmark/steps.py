@@ -7,6 +7,8 @@ then the report. The depth step is there only when a method of the benchmark tra
 re-renders the demos with depth (`clsdp demos depth`, into <output_root>/demos_depth/<task>/), and
 the task's one dataset, which every method of the task trains on, is built from those files with
 `--geometry`. Without such a method the benchmark has no depth step and builds plain datasets.
+`step_needs` says which steps each one reads the outputs of (the order above, as a graph), for an
+executor that runs independent steps at the same time (`clsdp.benchmark.ray_runner`).
 """
 
 from __future__ import annotations
@@ -71,14 +73,52 @@ class BenchmarkPaths:
     def results_file(self, task: str, method: str) -> Path:
         return self.results_dir / f"{task}_{method}.json"
 
+    def eval_parts_dir(self, task: str, method: str) -> Path:
+        """Where an evaluation split into parts (`clsdp.benchmark.eval_parts`) keeps its parts' results
+        files (and their videos) until they are merged into `results_file`."""
+        return self.output_root / "eval_parts" / f"{task}_{method}{self.run_suffix}"
+
+    def eval_part_file(self, task: str, method: str, part: Part) -> Path:
+        return self.eval_parts_dir(task, method) / f"part{part.label}.json"
+
     @property
     def timeline(self) -> Path:
         return self.results_dir / TIMELINE_FILE
 
-    def log(self, step: Step, agent: int | None = None) -> Path:
+    def log(self, step: Step, agent: int | None = None, part: Part | None = None) -> Path:
         name = "_".join(filter(None, (step.method, step.stage or step.kind)))
-        suffix = "" if agent is None else f"_agent{agent}"
+        suffix = ("" if agent is None else f"_agent{agent}") + ("" if part is None else f"_part{part.label}")
         return self.output_root / "logs" / (step.task or "all") / f"{name}{self.run_suffix}{suffix}.log"
+
+
+@dataclass(frozen=True)
+class Part:
+    """One block of an evaluation's seeds, evaluated on its own (`split_episodes`)."""
+
+    index: int
+    """0-based."""
+    count: int
+    offset: int
+    """Its first episode's index among the evaluation's seeds (`clsdp eval --seed-offset`)."""
+    episodes: int
+
+    @property
+    def label(self) -> str:
+        """`1of2`: how the part's files and timeline lines are named."""
+        return f"{self.index + 1}of{self.count}"
+
+
+def split_episodes(episodes: int, parts: int) -> list[Part]:
+    """`episodes` cut into `parts` contiguous blocks (at most one per episode), the first ones one
+    longer where they do not divide: split_episodes(5, 2) -> 3 from 0, 2 from 3."""
+    count = max(1, min(parts, episodes))
+    size, longer = divmod(episodes, count)
+    blocks, offset = [], 0
+    for index in range(count):
+        n = size + (index < longer)
+        blocks.append(Part(index, count, offset, n))
+        offset += n
+    return blocks
 
 
 @dataclass(frozen=True)
@@ -133,3 +173,25 @@ def build_steps(config: BenchmarkConfig) -> list[Step]:
             steps.append(Step("eval", recipe.task, spec.name))
     steps.append(Step("report"))
     return steps
+
+
+def step_needs(steps: list[Step]) -> dict[str, tuple[str, ...]]:
+    """Step id -> the ids of the steps whose outputs it reads, for `steps` in `build_steps` order: a
+    task's demos -> [depth] -> dataset chain, each method's first stage reads the dataset and every
+    later stage (then the evaluation) the one before it, and the report reads every evaluation."""
+    needs: dict[str, tuple[str, ...]] = {}
+    data: dict[str, str] = {}  # task -> its last data step so far
+    previous: dict[tuple[str, str], str] = {}  # (task, method) -> its last stage so far
+    evaluations: list[str] = []
+    for step in steps:
+        if step.kind in ("demos", "depth", "dataset"):
+            needs[step.id] = (data[step.task],) if step.task in data else ()
+            data[step.task] = step.id
+        elif step.kind in ("train", "eval"):
+            needs[step.id] = (previous.get((step.task, step.method), data[step.task]),)
+            previous[step.task, step.method] = step.id
+            if step.kind == "eval":
+                evaluations.append(step.id)
+        else:
+            needs[step.id] = tuple(evaluations)
+    return needs
