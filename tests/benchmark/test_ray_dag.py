@@ -24,9 +24,15 @@ from clsdp.evaluation.evaluate import EvalArgs
 from clsdp.evaluation.results import load_results
 from clsdp.provenance import args_config
 from clsdp.runs.layout import CONFIG_FILE, latest_checkpoint, stage_run_dir
-from helpers.fake_benchmark import TASK, fake_part, fake_results, fake_trained, smoke
-
-DEFAULT, JOINT = "clsdp", "dp"
+from helpers.fake_benchmark import (
+    DEFAULT,
+    JOINT,
+    TASK,
+    fake_part,
+    fake_results,
+    smoke,
+    smoke_with_one_cell_left,
+)
 
 
 def _units(plan, options: RayOptions, cluster_gpus: float | None = None) -> list[tuple[str, float, float | None, tuple]]:
@@ -116,11 +122,7 @@ def test_an_evaluation_splits_into_contiguous_blocks_of_its_seeds(tmp_path: Path
 
 
 def test_a_finished_part_is_not_run_again_until_its_policies_are_retrained(tmp_path: Path) -> None:
-    config, _ = smoke(tmp_path)
-    paths = BenchmarkPaths.of(config, tmp_path)
-    for method in (DEFAULT, JOINT):
-        fake_trained(config, paths, method)
-    fake_results(paths.results_file(TASK, JOINT), JOINT, [1_000_000, 1_000_001])
+    config, path, paths = smoke_with_one_cell_left(tmp_path)
     plan = make_plan(config, paths)
     assert {s.id for s in plan.todo()} == {f"{TASK}/{DEFAULT}/eval", "report"}
     step = next(s for s in plan.steps if s.id == f"{TASK}/{DEFAULT}/eval")

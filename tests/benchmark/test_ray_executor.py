@@ -30,10 +30,16 @@ from clsdp.benchmark.plan import DONE, make_plan
 from clsdp.benchmark.runner import eval_job
 from clsdp.benchmark.steps import BenchmarkPaths, Step, split_episodes
 from clsdp.benchmark.timeline import Event, Timeline
-from helpers.fake_benchmark import TASK, fake_part, fake_results, fake_trained, smoke
+from helpers.fake_benchmark import (
+    DEFAULT,
+    JOINT,
+    TASK,
+    fake_part,
+    smoke,
+    smoke_with_one_cell_left,
+)
 from helpers.ray_cluster import loopback_cluster
 
-DEFAULT, JOINT = "clsdp", "dp"
 FIRST_TRAINING = f"{TASK}/{DEFAULT}/contextualizer"
 """The slow test stops the run while this step runs, and kills the resumed run once it is done."""
 
@@ -48,19 +54,14 @@ def _nodes(events: list[Event]) -> set[str]:
 
 
 def test_a_cluster_merges_an_evaluations_parts_and_writes_the_report(tmp_path: Path) -> None:
-    config, path = smoke(tmp_path)
-    paths = BenchmarkPaths.of(config, tmp_path)
-    for method in (DEFAULT, JOINT):
-        fake_trained(config, paths, method)
-    fake_results(paths.results_file(TASK, JOINT), JOINT, [1_000_000, 1_000_001])
+    config, path, paths = smoke_with_one_cell_left(tmp_path)
     step = next(s for s in make_plan(config, paths).steps if s.id == f"{TASK}/{DEFAULT}/eval")
     parts = split_episodes(2, 2)
     for part in parts:
         fake_part(config, paths, step, part)
     cluster = loopback_cluster(nodes=1)  # the slow test shows two nodes; one starts in half the time
     try:
-        run = subprocess.run(cluster.command(_driver(tmp_path, path, cluster.address)), env=cluster.env,
-                             capture_output=True, text=True, timeout=300)
+        run = cluster.run(_driver(tmp_path, path, cluster.address), timeout=300)
     finally:
         cluster.stop()
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
@@ -161,8 +162,7 @@ def test_a_killed_cluster_run_resumes_and_gives_the_local_runners_results(tmp_pa
 
     cluster = loopback_cluster()
     try:
-        resumed = subprocess.run(cluster.command(_driver(clustered, path, cluster.address)), env=cluster.env,
-                                 capture_output=True, text=True, timeout=1800)
+        resumed = cluster.run(_driver(clustered, path, cluster.address), timeout=1800)
     finally:
         cluster.stop()
     assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]

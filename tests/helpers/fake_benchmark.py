@@ -16,6 +16,8 @@ from clsdp.seeds import split_seeds
 
 REPO = Path(__file__).resolve().parents[2]
 TASK = "LiftBarrier"
+DEFAULT, JOINT = "clsdp", "dp"
+"""The smoke config's two methods: a per-agent one and a centralized one."""
 
 
 def tiny_config(folder: Path, eval_episodes: int = 2) -> Path:
@@ -67,3 +69,14 @@ def smoke(folder: Path) -> tuple[BenchmarkConfig, Path]:
     """The tiny config read back, and its file."""
     path = tiny_config(folder)
     return load_config(str(path)), path
+
+
+def smoke_with_one_cell_left(folder: Path) -> tuple[BenchmarkConfig, Path, BenchmarkPaths]:
+    """The tiny config (read back, its file, its paths under `folder`) with both methods trained and the
+    centralized cell evaluated: what is left is the per-agent cell's evaluation and the report."""
+    config, path = smoke(folder)
+    paths = BenchmarkPaths.of(config, folder)
+    for method in (DEFAULT, JOINT):
+        fake_trained(config, paths, method)
+    fake_results(paths.results_file(TASK, JOINT), JOINT, [1_000_000, 1_000_001])
+    return config, path, paths

@@ -79,6 +79,10 @@ class LoopbackCluster:
         """`argv` run inside the cluster's network namespace."""
         return ["nsenter", "-t", str(self.processes[0].pid), "-n", "--", *argv]
 
+    def run(self, argv: list[str], timeout: float) -> subprocess.CompletedProcess:
+        """`argv` run to its end inside the cluster's network namespace, its output captured as text."""
+        return subprocess.run(self.command(argv), env=self.env, capture_output=True, text=True, timeout=timeout)
+
     def popen(self, argv: list[str], **kwargs) -> subprocess.Popen:
         return subprocess.Popen(self.command(argv), env=self.env, **kwargs)
 
