@@ -60,8 +60,7 @@ def test_the_documented_snippet_runs_as_written(monkeypatch: pytest.MonkeyPatch,
 
 def test_the_readme_shows_the_documented_snippet() -> None:
     readme = snippet_block(ROOT / "README.md")
-    if readme is None:
-        pytest.skip(f"README.md has no {START} block yet")
+    assert readme is not None, f"README.md lost its {START} block (the Python API snippet)"
     assert readme == snippet_block(DOCS_PAGE), "README.md's python-api block differs from docs/usage/python.md's"
 
 
