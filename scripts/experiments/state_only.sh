@@ -6,7 +6,8 @@
 # benchmark's (`clsdp benchmark --config cpu`). Does a policy that sees the exact object poses learn
 # the task from these demos? If it does and the image policies do not, perception is the bottleneck.
 # Writes docs/learning/state_only/TASK_* (TASK${TAG}_* with TAG set, e.g. TAG=_16k STEPS=16000: a
-# variant beside the first run, in its own run folder). LiftBarrier: ~10 min.
+# variant beside the first run, in its own run folder). SPLIT=val evaluates on the validation seeds (the
+# split every recipe choice is made on; default eval, the split of the first committed runs). LiftBarrier: ~10 min.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 CLSDP=${CLSDP:-.venv/bin/clsdp}
@@ -18,6 +19,7 @@ STEPS=${STEPS:-2000}
 EPISODES=${EPISODES:-20}
 WORKERS=${WORKERS:-2}
 TAG=${TAG:-}
+SPLIT=${SPLIT:-eval}
 RUN=outputs/experiments/state_only/$TASK$TAG
 OUT=docs/learning/state_only
 export OMP_NUM_THREADS=1
@@ -31,6 +33,6 @@ for agent in $(seq 0 $((agents - 1))); do  # WORKERS agents at a time, one core 
 done
 wait
 [ -f "$OUT/${TASK}${TAG}_state_dp.json" ] || $CLSDP eval --task "$TASK" --method state_dp --checkpoint "$RUN" \
-  --episodes "$EPISODES" --workers "$WORKERS" --camera-height 128 --camera-width 128 \
+  --episodes "$EPISODES" --seed-split "$SPLIT" --workers "$WORKERS" --camera-height 128 --camera-width 128 \
   --out "$OUT/${TASK}${TAG}_state_dp.json" 2>&1 | tail -1
 $CLSDP diagnose curves --runs "$RUN" --out "$OUT/${TASK}${TAG}_learning_curves"

@@ -1,8 +1,10 @@
 """Two/ThreeRobotsStackCube: all arms pick their cubes at once, then stack them in turn.
 
-Agent 0 sets cube A on the goal, agent i > 0 sets cube i on cube i-1. While one arm places,
-the others wait lifted and pulled back towards their own base, and each arm retreats up and back
-after releasing, so arms never meet over the tower.
+Agent 0 lifts its cube straight up and sets it on the goal; agent i > 0 sets cube i on cube i-1.
+While one arm places, the others wait lifted and pulled back towards their own base. Each arm
+retreats up and back after releasing while the next one carries its cube over the tower (the
+retreat is shorter than the carry, so the arms never meet over it). The grippers close and open
+in `GRIPPER_STEPS` steps, the pacing of RoboFactory's planner (docs/tasks.md).
 """
 
 from __future__ import annotations
@@ -24,6 +26,10 @@ PULL_BACK = 0.10
 """How far a waiting arm pulls its cube back towards its own base."""
 PLACE_CLEARANCE = 0.004
 """The carried cube is released this far above its support."""
+GRIPPER_STEPS = 10
+"""Control steps of a gripper ramp (the executor's default is 20)."""
+RETREAT = 0.15
+"""How far an arm withdraws towards its base after releasing."""
 
 
 def _towards_base(ex: MultiArmExecutor, agent: int, point: np.ndarray, distance: float) -> np.ndarray:
@@ -52,12 +58,13 @@ def solve(ex: MultiArmExecutor) -> None:
     grasps = {i: _cube_grasp(ex, i) for i in agents}
     ex.move({i: shifted(g, dz=PRE_GRASP_HEIGHT) for i, g in grasps.items()}, "pre-grasp")
     ex.move(grasps, "grasp")
-    ex.set_gripper({i: CLOSED for i in agents})
-    waiting = {}
+    ex.set_gripper({i: CLOSED for i in agents}, steps=GRIPPER_STEPS)
+    lifted = {}
     for i, g in grasps.items():
-        back = _towards_base(ex, i, g.p, PULL_BACK)
-        waiting[i] = _at(g, [back[0], back[1], CARRY_HEIGHT])
-    ex.move(waiting, "lift")
+        back = g.p if i == 0 else _towards_base(ex, i, g.p, PULL_BACK)
+        lifted[i] = _at(g, [back[0], back[1], CARRY_HEIGHT])
+    ex.move(lifted, "lift")
+    retreating: dict[int, sapien.Pose] = {}
     for i in agents:
         if i == 0:
             support_xy = env.goal.pose.p[0, :2].cpu().numpy() + np.array([TOWER_SHIFT_X, 0.0])
@@ -66,10 +73,11 @@ def solve(ex: MultiArmExecutor) -> None:
             below = env.cubes[i - 1].pose.p[0].cpu().numpy()
             support_xy, support_top = below[:2], below[2] + CUBE_HALF_SIZE
         place_z = support_top + CUBE_HALF_SIZE + PLACE_CLEARANCE
-        ex.move({i: _at(waiting[i], [*support_xy, CARRY_HEIGHT])}, f"carry cube {i}")
-        ex.move({i: _at(waiting[i], [*support_xy, place_z])}, f"lower cube {i}")
-        ex.set_gripper({i: OPEN})
-        ex.move({i: _at(waiting[i], [*support_xy, place_z + 0.06])}, f"release cube {i}")
-        retreat = _towards_base(ex, i, np.array([*support_xy, CARRY_HEIGHT]), 0.15)
-        ex.move({i: _at(waiting[i], retreat)}, f"retreat {i}")
+        ex.move({**retreating, i: _at(lifted[i], [*support_xy, CARRY_HEIGHT])}, f"carry cube {i}")
+        ex.move({i: _at(lifted[i], [*support_xy, place_z])}, f"lower cube {i}")
+        ex.set_gripper({i: OPEN}, steps=GRIPPER_STEPS)
+        ex.move({i: _at(lifted[i], [*support_xy, place_z + 0.06])}, f"release cube {i}")
+        retreat = _towards_base(ex, i, np.array([*support_xy, CARRY_HEIGHT]), RETREAT)
+        retreating = {i: _at(lifted[i], retreat)}
+    ex.move(retreating, f"retreat {env.num_agents - 1}")
     ex.hold(5)
