@@ -16,7 +16,7 @@ WORK=outputs/stack_pacing
 OUT=docs/learning/stack_pacing
 export OMP_NUM_THREADS=1
 mkdir -p outputs/snapshots "$OUT" "$WORK"
-for side in before after; do
+for side in ${SIDES:-after before}; do
   rev=$BEFORE; [ "$side" = after ] && rev=$AFTER
   rev=$(git rev-parse --short "$rev")
   tree=outputs/snapshots/$rev
