@@ -12,11 +12,19 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
+class OutputPathError(ValueError):
+    """An output whose folder cannot be made (a file is in the way); the message names both."""
+
+
 @contextmanager
 def atomic_output(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside `path` (same suffix); it replaces `path` when the block ends."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        blocking = next(p for p in path.parents if p.exists() and not p.is_dir())
+        raise OutputPathError(f"cannot write {path}: {blocking} is a file, not a folder") from None
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.partial{path.suffix}")
     try:
         yield tmp

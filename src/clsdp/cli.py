@@ -10,6 +10,7 @@ layer over library functions; the module is imported only when its command runs,
 
 from __future__ import annotations
 
+import errno
 import importlib
 import sys
 from typing import NamedTuple
@@ -103,6 +104,16 @@ def resolve(argv: list[str]) -> tuple[str | None, list[str]]:
     return None, argv
 
 
+def disk_full(error: BaseException) -> bool:
+    """True for the errors a full disk raises through the writers we use: an OSError with ENOSPC,
+    safetensors' SafetensorError and torch.save's RuntimeError, which carry the OS error in their text."""
+    if isinstance(error, OSError):
+        return error.errno == errno.ENOSPC
+    text = str(error)
+    return (type(error).__name__ == "SafetensorError" and ("No space left" in text or "StorageFull" in text)) or (
+        isinstance(error, RuntimeError) and "PytorchStreamWriter failed writing file" in text)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Dispatch `clsdp <command> ...` to the command's function."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -118,13 +129,20 @@ def main(argv: list[str] | None = None) -> None:
                 sys.exit(f"clsdp {argv[0]}: unknown sub-command {argv[1]!r}")
             return
         sys.exit(f"clsdp: unknown command {argv[0]!r}; choose one of: {', '.join(dict.fromkeys(n.split()[0] for n in COMMANDS))}")
+    from clsdp.atomic import OutputPathError
     from clsdp.envs.registry import UnknownTaskError
 
     module, function = COMMANDS[name].target.split(":")
     try:
         getattr(importlib.import_module(module), function)(rest)
-    except UnknownTaskError as error:  # a --task option that names no registered task, wherever it is read
+    except (UnknownTaskError, OutputPathError) as error:  # a --task naming no task, an --out below a file
         sys.exit(f"clsdp {name}: error: {error}")
+    except Exception as error:
+        if not disk_full(error):
+            raise
+        where = f" writing {error.filename}" if getattr(error, "filename", None) else ""
+        sys.exit(f"clsdp {name}: error: no space left on device{where}; nothing half-written was kept: free space "
+                 "and run it again (`clsdp train` with --resume; evaluation and the benchmark resume by themselves)")
 
 
 if __name__ == "__main__":

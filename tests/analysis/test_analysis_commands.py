@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -58,6 +59,21 @@ def test_bad_options_are_one_line(run_root: Path, tmp_path: Path) -> None:
         main(["train", "action-expert", *FAST, "--method", "wo_cls", "--out", str(tmp_path / "wo")])
         main(["analyze", "attention", "--task", "LiftBarrier", "--checkpoint", str(tmp_path / "wo"), "--method",
               "wo_cls", *CAMERA, "--out", str(tmp_path / "b")])
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_a_run_trained_on_another_task_is_refused_before_any_rollout(run_root: Path, tmp_path: Path) -> None:
+    other = tmp_path / "placefood_run"
+    shutil.copytree(run_root, other)
+    for config in other.glob("agent*/action-expert/checkpoints/step_*/config.json"):
+        config.write_text(json.dumps({**json.loads(config.read_text()), "task": "PlaceFood-rf"}))
+    expected = "--task LiftBarrier: the policies of .* were trained on PlaceFood demos"
+    with pytest.raises(SystemExit, match=expected):
+        main(["analyze", "attribution", "--task", "LiftBarrier", "--checkpoint", str(other), "--method", "clsdp",
+              *CAMERA, "--out", str(tmp_path / "a")])
+    with pytest.raises(SystemExit, match=expected):
+        main(["analyze", "attention", "--task", "LiftBarrier", "--checkpoint", str(other), *CAMERA,
+              "--out", str(tmp_path / "b")])
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
 
 

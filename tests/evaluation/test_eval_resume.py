@@ -54,6 +54,7 @@ def test_a_killed_evaluation_resumes_with_the_missing_seeds_only(run_root: Path,
     assert not journal_path(out).exists() and load_results(out).episodes == resumed.episodes
     _, whole = run_evaluation(_args(run_root, tmp_path / "whole.json"))
     assert resumed.episodes == whole.episodes and [e.seed for e in resumed.episodes] == seeds
+    assert whole.trained_task == "LiftBarrier"  # from the checkpoints, not from --task
 
 
 def _episode(seed: int) -> Episode:

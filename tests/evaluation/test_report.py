@@ -286,6 +286,19 @@ def test_an_episode_seed_outside_the_files_split_is_refused_on_load(tmp_path: Pa
         load_results(_write(tmp_path / "a.json", data))
 
 
+def test_a_file_whose_policies_were_trained_on_another_task_is_refused(tmp_path: Path,
+                                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    """A PlaceFood team's results filed under LiftBarrier (both have two arms) name both tasks."""
+    data = _results("LiftBarrier", "dp", 1, 3)
+    assert load_results(_write(tmp_path / "ok.json", {**data, "trained_task": "LiftBarrier"})).trained_task == "LiftBarrier"
+    _write(tmp_path / "r" / "a.json", {**data, "trained_task": "PlaceFood"})
+    with pytest.raises(SystemExit):
+        run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert "trained_task: the policies were trained on 'PlaceFood' demos, but the file's task is 'LiftBarrier'" in err
+    assert not (tmp_path / "out.md").exists()
+
+
 def test_report_refuses_an_unknown_method(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     _write(tmp_path / "r" / "a.json", _results("LiftBarrier", "my_dp", 1, 2))
     with pytest.raises(SystemExit):

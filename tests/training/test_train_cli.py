@@ -68,4 +68,12 @@ def test_two_ddp_processes_through_accelerate(tmp_path: Path) -> None:
     run = tmp_path / "agent0" / "contextualizer"
     records = _records(run)
     assert [r["step"] for r in records] == [1, 2, 3] and all(r["world_size"] == 2 for r in records)
-    assert (run / "checkpoints" / "step_00000003" / "training_state" / "rng_1.pt").exists()
+    rng_1 = run / "checkpoints" / "step_00000003" / "training_state" / "rng_1.pt"
+    # Only the second process reads rng_1.pt: cut short, both must fall back to step 2 together (not hang).
+    rng_1.write_bytes(rng_1.read_bytes()[:50])
+    again = [a if a != "3" else "4" for a in cmd] + ["--resume"]
+    result = subprocess.run(again, env=_env(), capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "cannot resume from" in result.stdout and "resumed from" in result.stdout and "step_00000002" in result.stdout
+    assert [r["step"] for r in _records(run)] == [1, 2, 3, 4]
+    assert len(list((run / "checkpoints").glob(".unreadable_step_00000003_*"))) == 1

@@ -27,7 +27,7 @@ from clsdp.envs.make import make_env
 from clsdp.envs.registry import task_spec
 from clsdp.methods import DEFAULT_METHOD, MethodName, get_method
 from clsdp.methods.team import to_policy_image
-from clsdp.runs.team_loader import TeamLoader, check_camera
+from clsdp.runs.team_loader import TeamLoader, check_camera, check_task
 from clsdp.seeds import eval_seeds
 
 SCHEMA = "clsdp.attention/1"
@@ -124,6 +124,7 @@ def run_attention(args: AttentionArgs) -> Path:
     if args.seeds < 1 or args.instructions < 1:
         raise ValueError(f"--seeds and --instructions must be >= 1, got {args.seeds} and {args.instructions}")
     spec, task = get_method(args.method), task_spec(args.task)
+    check_task(args.checkpoint, spec, task.num_agents, task.name)
     check_camera(args.checkpoint, spec, task.num_agents, (args.camera_height, args.camera_width))
     team = TeamLoader(args.checkpoint, spec.name, task.num_agents)()
     texts = list(phrasings(task.name, "heldout")[: args.instructions])

@@ -29,7 +29,7 @@ from clsdp.envs.make import make_env
 from clsdp.envs.registry import task_spec
 from clsdp.evaluation.rollout import agent_generators, obs_mode_for
 from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, MethodSpec, get_method
-from clsdp.runs.team_loader import TeamLoader, check_camera
+from clsdp.runs.team_loader import TeamLoader, check_camera, check_task
 from clsdp.seeds import eval_seeds
 
 SCHEMA = "clsdp.attribution/1"
@@ -70,7 +70,7 @@ class MapAt:
 
 
 def check_args(args: AttributionArgs) -> None:
-    """Refuse inconsistent options before anything is loaded."""
+    """Refuse inconsistent options, and runs of another task or camera size, before any rollout."""
     if len(args.checkpoint) != len(args.method):
         raise ValueError(f"give one --method per --checkpoint ({len(args.checkpoint)} runs, {len(args.method)} methods)")
     if not args.steps or min(args.steps) < 0:
@@ -79,8 +79,12 @@ def check_args(args: AttributionArgs) -> None:
         raise ValueError(f"--agent {args.agent}: the task has {task_spec(args.task).num_agents} agents")
     if args.ig_steps < 2:
         raise ValueError(f"--ig-steps must be >= 2, got {args.ig_steps}")
-    for method in args.method:
-        check_attributable(get_method(method))
+    task = task_spec(args.task)
+    for run, method in zip(args.checkpoint, args.method, strict=True):
+        spec = get_method(method)
+        check_attributable(spec)
+        check_task(run, spec, task.num_agents, task.name)
+        check_camera(run, spec, task.num_agents, (args.camera_height, args.camera_width))
 
 
 def deploy_settings(spec: MethodSpec) -> DeploySettings:
@@ -91,7 +95,6 @@ def deploy_settings(spec: MethodSpec) -> DeploySettings:
 def rollout_maps(args: AttributionArgs, run: Path, method: str, seed: int) -> list[MapAt]:
     """Roll the team out on `seed` to the last asked step; attribute agent `args.agent`'s window at each."""
     spec, task = get_method(method), task_spec(args.task)
-    check_camera(run, spec, task.num_agents, (args.camera_height, args.camera_width))
     team = TeamLoader(run, spec.name, task.num_agents, deploy_settings(spec))()
     env = make_env(task.name, obs_mode=obs_mode_for(team), camera_size=(args.camera_height, args.camera_width),
                    instruction_split=args.instruction_split)

@@ -108,6 +108,7 @@ def _evaluate(args: EvalArgs, spec: TaskSpec, method: MethodSpec, loader: TeamLo
         parameters=Parameters(deployment=info["deployment_parameters"], training_only=info["training_only_parameters"]),
         episodes=tuple(episodes),
         dataset_fingerprint=info["dataset_fingerprint"], trained_config=info["trained_config"],
+        trained_task=info["trained_task"],
     )
     save_results(results, out)
     journal.remove()

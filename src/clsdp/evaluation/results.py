@@ -10,7 +10,8 @@ seed split (`eval`, or `demo` for the labelled training-seed diagnostic). Versio
 load: their episodes have `success_original_once = None` and no `first_steps`. `dataset_fingerprint`
 (which demos the policies were trained on) may be absent or null: files written before it existed,
 or policies trained before checkpoints recorded it. `trained_config` (the deployed stage's training
-config) may be absent or null in files written before it existed.
+config) and `trained_task` (the task whose demos trained the policies) may be absent or null in files
+written before they existed; a `trained_task` other than the file's `task` is refused on load.
 """
 
 from __future__ import annotations
@@ -91,6 +92,9 @@ class EvalResults:
     trained_config: dict[str, Any] | None = None
     """The deployed stage's training config (`clsdp.config.to_dict` of the first policy's checkpoint),
     so a cell says which recipe trained it (None: evaluated before results recorded it)."""
+    trained_task: str | None = None
+    """The task whose demos the policies were trained on (their checkpoints' record); must be `task`
+    (None: policies or results from before it was recorded)."""
     schema: str = field(default=SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
@@ -115,9 +119,9 @@ _TOP_TYPES: dict[str, type] = {
     "schema": str, "task": str, "num_agents": int, "method": str, "method_label": str, "preset": str,
     "encoder": str, "checkpoint": str, "config": dict, "commit": str, "instruction_split": str,
     "parameters": dict, "episodes": list, "seed_split": str, "dataset_fingerprint": str,
-    "trained_config": dict,
+    "trained_config": dict, "trained_task": str,
 }
-_OPTIONAL_TOP = ("dataset_fingerprint", "trained_config")
+_OPTIONAL_TOP = ("dataset_fingerprint", "trained_config", "trained_task")
 """Fields that may be absent or null in any version."""
 _EPISODE_TYPES: dict[str, type] = {
     "seed": int, "instruction": str, "success_once": bool, "success_at_end": bool, "length": int,
@@ -177,6 +181,10 @@ def _parse_results(data: Any) -> EvalResults:
     spec = TASK_SPECS.get(top["task"])
     if spec is None:
         raise _FieldError(f"task: unknown task {top['task']!r}; choose one of: {', '.join(TASK_SPECS)}")
+    trained = top.get("trained_task")
+    if trained is not None and trained != spec.name:
+        raise _FieldError(f"trained_task: the policies were trained on {trained!r} demos, but the file's task "
+                          f"is {spec.name!r}")
     if top["num_agents"] != spec.num_agents:
         raise _FieldError(f"num_agents: {spec.name} has {spec.num_agents} agents, got {top['num_agents']}")
     parameters = Parameters(**_checked(top["parameters"], _PARAMETER_TYPES, "parameters"))

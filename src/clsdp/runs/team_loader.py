@@ -195,4 +195,10 @@ class TeamLoader:
             "training_only_parameters": training_only_parameters(self.run_dir, self.spec, self.num_agents),
             "dataset_fingerprint": trained_dataset_fingerprint(self.run_dir, self.spec, self.num_agents),
             "trained_config": to_dict(cfg),
+            "trained_task": self.trained_task(),
         }
+
+    def trained_task(self) -> str | None:
+        """The task name (a TASK_SPECS key) whose demos trained the policies; None when unrecorded."""
+        trained = trained_task(self.run_dir, self.spec, self.num_agents)
+        return None if trained is None else task_spec(trained).name

@@ -73,11 +73,15 @@ def save_checkpoint(
     accelerator.wait_for_everyone()
     torch.save(_rng_state(), tmp / STATE_DIR / f"rng_{accelerator.process_index}.pt")
     if accelerator.is_main_process:
-        save_file(model_state(model), str(tmp / MODEL_FILE))
-        save_file(ema_model_state or model_state(model), str(tmp / EMA_FILE))
-        torch.save(vars(state), tmp / STATE_DIR / "state.pt")
-        meta = {"step": state.step, "normalizer_dims": _normalizer(model).dims(), **extra}
-        save_config(config, tmp / CONFIG_FILE, meta)
+        try:
+            save_file(model_state(model), str(tmp / MODEL_FILE))
+            save_file(ema_model_state or model_state(model), str(tmp / EMA_FILE))
+            torch.save(vars(state), tmp / STATE_DIR / "state.pt")
+            meta = {"step": state.step, "normalizer_dims": _normalizer(model).dims(), **extra}
+            save_config(config, tmp / CONFIG_FILE, meta)
+        except BaseException:  # a full disk, a kill: the half-written folder goes, the last good checkpoint stays
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
         shutil.rmtree(final, ignore_errors=True)
         tmp.rename(final)
     accelerator.wait_for_everyone()

@@ -144,9 +144,11 @@ def _restore(run_dir: Path, model: nn.Module, ema: EMA, opt: Any, sched: Any, ac
     """Load the latest readable checkpoint into the live objects; returns its step (0 if none).
 
     A checkpoint that cannot be loaded (a truncated file) is set aside as `.unreadable_<name>` with a
-    warning, and the one before it is tried; the run then trains its steps again from there.
+    warning, and the one before it is tried; the run then trains its steps again from there. Under DDP
+    every process reads its own RNG file, so the processes agree (one reduce) before any moves on.
     """
     while (ckpt := latest_checkpoint(run_dir)) is not None:
+        error: BaseException | None = None
         try:
             load_weights(model, ckpt / MODEL_FILE)
             state = load_training_state(ckpt, acc.process_index)
@@ -154,10 +156,15 @@ def _restore(run_dir: Path, model: nn.Module, ema: EMA, opt: Any, sched: Any, ac
             sched.load_state_dict(state.scheduler)
             if state.ema is not None:
                 ema.load_state_dict(state.ema)
-        except _UNREADABLE as error:
+        except _UNREADABLE as caught:
+            error = caught
+        failed = int(acc.reduce(torch.tensor([int(error is not None)]), reduction="sum").item())
+        if failed:
             aside = ckpt.with_name(f".unreadable_{ckpt.name}_{time.strftime('%Y%m%dT%H%M%S')}")
-            acc.print(f"warning: cannot resume from {ckpt} ({type(error).__name__}: {error}); set aside as "
-                      f"{aside.name}, resuming from the checkpoint before it")
+            why = f"{type(error).__name__}: {error}" if error is not None else "another process could not read it"
+            if error is not None or acc.is_main_process:
+                print(f"warning: cannot resume from {ckpt} ({why}); set aside as {aside.name}, resuming from the "
+                      "checkpoint before it", flush=True)
             acc.wait_for_everyone()
             if acc.is_main_process:
                 ckpt.rename(aside)
