@@ -1,5 +1,5 @@
 """One writer per output (a second writer of a run folder or results file fails at once, naming it), and
-Ctrl-C ends a writing command with one line that says how to resume."""
+Ctrl-C or SIGTERM ends a command with one line (a writing one says how to resume)."""
 
 from __future__ import annotations
 
@@ -49,3 +49,31 @@ def test_ctrl_c_ends_the_command_with_one_line(command: str, module: str, functi
     with pytest.raises(SystemExit) as caught:
         main(argv)
     assert str(caught.value.code).startswith(says) and "\n" not in str(caught.value.code)
+
+
+@pytest.mark.parametrize(("command", "module", "function", "says"), [
+    ("train", "clsdp.training.commands", "run_training", "clsdp train: interrupted; its checkpoints are kept"),
+    ("eval", "clsdp.evaluation.commands", "run_evaluation", "clsdp eval: interrupted; its journal keeps"),
+    ("report", "clsdp.evaluation.commands", "make_report", "clsdp report: interrupted"),
+])
+def test_sigterm_ends_the_command_as_ctrl_c_does(command: str, module: str, function: str, says: str,
+                                                 monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import importlib
+    import os
+    import signal
+    import time
+
+    def terminated(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the handler interrupts the sleep
+        raise AssertionError("SIGTERM did not end the command")
+
+    monkeypatch.setattr(importlib.import_module(module), function, terminated)
+    argv = {"train": ["train", "action-expert", "--synthetic", "--out", str(tmp_path)],
+            "eval": ["eval", "--task", "LiftBarrier", "--checkpoint", str(tmp_path)],
+            "report": ["report", "--results", str(tmp_path), "--out", str(tmp_path / "r")]}[command]
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(SystemExit) as caught:
+        main(argv)
+    assert str(caught.value.code).startswith(says) and "\n" not in str(caught.value.code)
+    assert signal.getsignal(signal.SIGTERM) is before  # restored for the caller

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import errno
 import importlib
+import signal
 import sys
+from types import FrameType
 from typing import NamedTuple
 
 
@@ -114,6 +116,10 @@ def disk_full(error: BaseException) -> bool:
         isinstance(error, RuntimeError) and "PytorchStreamWriter failed writing file" in text)
 
 
+def _interrupt(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> None:
     """Dispatch `clsdp <command> ...` to the command's function."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -133,8 +139,12 @@ def main(argv: list[str] | None = None) -> None:
     from clsdp.envs.registry import UnknownTaskError
 
     module, function = COMMANDS[name].target.split(":")
+    # SIGTERM ends a command as Ctrl-C does: its own handler says how to resume, and nothing is half-written.
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         getattr(importlib.import_module(module), function)(rest)
+    except KeyboardInterrupt:
+        sys.exit(f"clsdp {name}: interrupted")
     except (UnknownTaskError, OutputPathError) as error:  # a --task naming no task, an --out below a file
         sys.exit(f"clsdp {name}: error: {error}")
     except Exception as error:
@@ -143,6 +153,8 @@ def main(argv: list[str] | None = None) -> None:
         where = f" writing {error.filename}" if getattr(error, "filename", None) else ""
         sys.exit(f"clsdp {name}: error: no space left on device{where}; nothing half-written was kept: free space "
                  "and run it again (`clsdp train` with --resume; evaluation and the benchmark resume by themselves)")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":
