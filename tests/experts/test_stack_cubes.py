@@ -1,8 +1,10 @@
-"""The stacking expert: it succeeds, and the next arm carries its cube while the previous one retreats."""
+"""The stacking expert: it succeeds, the next arm carries its cube while the previous one retreats, and the
+phase conditions (grasped, lifted, placed) hold in order."""
 
 from __future__ import annotations
 
 import pytest
+import torch
 
 from clsdp.envs.episode import reset_episode
 from clsdp.envs.make import make_env
@@ -20,7 +22,17 @@ def test_the_stacking_expert_succeeds_and_overlaps_carry_with_retreat(task, most
         moved.append((phase, tuple(sorted(targets))))
         move(self, targets, phase)
 
+    held: dict[str, int] = {}  # condition -> first step it held
+    step = executor_module.MultiArmExecutor.step
+
+    def recording_step(self):
+        step(self)
+        for name, value in self.last_info.items():
+            if name != "success" and value.dtype == torch.bool and bool(value[0]):
+                held.setdefault(name, self.steps)
+
     monkeypatch.setattr(executor_module.MultiArmExecutor, "move", recording_move)
+    monkeypatch.setattr(executor_module.MultiArmExecutor, "step", recording_step)
     env = make_env(task, obs_mode="state")
     try:
         reset_episode(env, 0)
@@ -35,3 +47,10 @@ def test_the_stacking_expert_succeeds_and_overlaps_carry_with_retreat(task, most
     for i in range(1, agents):
         assert (f"carry cube {i}", (i - 1, i)) in moved
     assert ("close", stack_cubes.GRIPPER_STEPS) in executor.phase_steps
+    # The phase conditions the progress table reads come in their order, cube after cube.
+    cubes = ["cubeA", "cubeB", "cubeC"][:agents]
+    for cube in cubes:
+        assert held[f"{cube}_grasped"] < held[f"{cube}_lifted"] < held[f"{cube}_placed"]
+        assert all(bool(executor.last_info[f"{cube}_{c}"][0]) for c in ("placed", "released"))
+    for below, above in zip(cubes, cubes[1:]):
+        assert held[f"{below}_placed"] < held[f"{above}_placed"]

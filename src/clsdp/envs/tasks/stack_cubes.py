@@ -22,6 +22,8 @@ from clsdp.envs.objects import (
 
 STACK_XY_TOLERANCE = float(np.linalg.norm([CUBE_HALF_SIZE, CUBE_HALF_SIZE])) + 0.005
 STACK_Z_TOLERANCE = 0.005
+LIFT_HEIGHT = 0.03
+"""A grasped cube counts as lifted once its bottom is this far above the table (phase tables only)."""
 
 CubeRange = tuple[tuple[float, float], tuple[float, float]]
 """((x_low, x_high), (y_low, y_high)) of a cube's initial centre."""
@@ -73,13 +75,16 @@ class StackCubesEnv(MultiArmTableEnv):
             info[f"{names[i]}_over_goal"] = on_goal[i]
             info[f"{names[i]}_released"] = released[i]
             info[f"{names[i]}_grasped"] = ~released[i]
+            info[f"{names[i]}_lifted"] = ~released[i] & (cube.pose.p[:, 2] - CUBE_HALF_SIZE > LIFT_HEIGHT)
             success &= on_goal[i] & released[i]
             if i > 0:
                 stacked.append(is_stacked(cube.pose.p, self.cubes[i - 1].pose.p))
                 info[f"{names[i]}_on_{names[i - 1]}"] = stacked[-1]
-                success &= stacked[-1]
+                placed = stacked[-1]
             else:
-                success &= (cube.pose.p[:, 2] - CUBE_HALF_SIZE).abs() < STACK_Z_TOLERANCE
+                placed = on_goal[i] & ((cube.pose.p[:, 2] - CUBE_HALF_SIZE).abs() < STACK_Z_TOLERANCE)
+            info[f"{names[i]}_placed"] = placed & released[i]
+            success &= placed
         info["success"] = success
         info["success_original"] = self.original_success(on_goal, released, stacked)
         return info
