@@ -52,5 +52,5 @@ def test_the_stacking_expert_succeeds_and_overlaps_carry_with_retreat(task, most
     for cube in cubes:
         assert held[f"{cube}_grasped"] < held[f"{cube}_lifted"] < held[f"{cube}_placed"]
         assert all(bool(executor.last_info[f"{cube}_{c}"][0]) for c in ("placed", "released"))
-    for below, above in zip(cubes, cubes[1:]):
+    for below, above in zip(cubes, cubes[1:], strict=False):
         assert held[f"{below}_placed"] < held[f"{above}_placed"]
