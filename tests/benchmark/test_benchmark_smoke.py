@@ -1,9 +1,9 @@
 """The smoke benchmark end to end on LiftBarrier: it runs, a second run recomputes nothing, and a run killed
 in one cell (its results file and one agent's last checkpoint gone) redoes only that cell, resuming the training.
 
-The default test runs the default method (two stages, one run per agent side by side: about 2.5 minutes on
-this 2-core CPU); the slow one runs the whole smoke config, which adds a centralized method's joint run, so
-the redo also shows that another cell is left alone (about 3.5 minutes).
+The default test runs the default method (two stages, one run per agent side by side) on the test run's
+shared demos; the slow one records its demos and runs the whole smoke config, which adds a centralized
+method's joint run, so the redo also shows that another cell is left alone (about 3.5 minutes).
 """
 
 from __future__ import annotations
@@ -35,14 +35,19 @@ def _cell_steps(method: str) -> list[str]:
     return [f"{TASK}/{method}/{stage}" for stage in spec.stages] + [f"{TASK}/{method}/eval", "report"]
 
 
-def _run_skip_and_redo(root: Path, methods: list[str]) -> None:
+def _run_skip_and_redo(root: Path, methods: list[str], demos: Path | None = None) -> None:
+    """`demos`: a folder of the task's demos recorded as the smoke config asks (2 seeds, 32 px), put in
+    place before the first run, which then finds its demos step complete (None: the run records them)."""
     argv = ["--config", "smoke", "--root", str(root), "--methods", *methods]
     config = load_config("smoke").select(methods=tuple(methods))
     paths = BenchmarkPaths.of(config, root)
     timeline = Timeline(paths.timeline)
+    if demos is not None:
+        shutil.copytree(demos, paths.demo_dir(TASK))
 
     benchmark_command(argv)
-    assert timeline.starts() == [f"{TASK}/demos", f"{TASK}/dataset"] + sum((_cell_steps(m) for m in methods), [])
+    data_steps = [f"{TASK}/dataset"] if demos is not None else [f"{TASK}/demos", f"{TASK}/dataset"]
+    assert timeline.starts() == data_steps + sum((_cell_steps(m) for m in methods), [])
     run_line = next(e.what for e in timeline.events() if e.event == "run")
     assert re.search(r"\(commit \w+; .+, \d+ CPUs, reference \d+\.\d{3}s\)$", run_line), run_line
     for method in methods:
@@ -92,8 +97,10 @@ def _run_skip_and_redo(root: Path, methods: list[str]) -> None:
     assert {plan.status[s.id].state for s in plan.steps} == {DONE}
 
 
-def test_the_smoke_benchmark_runs_skips_and_redoes_only_a_killed_cell(tmp_path: Path) -> None:
-    _run_skip_and_redo(tmp_path, [DEFAULT_METHOD])
+def test_the_smoke_benchmark_runs_skips_and_redoes_only_a_killed_cell(tmp_path: Path, liftbarrier_demos) -> None:
+    """On the test run's two shared LiftBarrier demos (the slow test below records its own)."""
+    config, _ = liftbarrier_demos
+    _run_skip_and_redo(tmp_path, [DEFAULT_METHOD], demos=config.task_dir)
 
 
 @pytest.mark.slow
