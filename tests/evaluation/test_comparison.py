@@ -124,3 +124,28 @@ def test_common_seeds_compares_a_shorter_run_on_the_seeds_it_has(tmp_path: Path)
     assert [r["episodes_in_file"] for r in data["rows"]] == [10, 4]
     assert data["pairs"][0]["only_first"] == 2 and data["pairs"][0]["only_second"] == 2
     assert "Compared on the 4 seeds every file has (#1 has 10 episodes)." in out.with_suffix(".md").read_text()
+
+
+def test_a_stacking_comparison_shows_its_handovers(tmp_path: Path) -> None:
+    def stacking(path: Path, b_over_goal: int) -> Path:
+        episodes = tuple(Episode(seed=EVAL_SEED_START + k, instruction="stack", success_once=False,
+                                 success_at_end=False, length=500, success_original_once=False,
+                                 first_steps={"cubeA_lifted": 40, "cubeA_placed": 120, "cubeB_over_goal": b_over_goal})
+                         for k in range(3))
+        save_results(EvalResults(task="TwoRobotsStackCube", num_agents=2, method="clsdp",
+                                 method_label=METHODS["clsdp"].label, preset="cpu", encoder="e", checkpoint="runs/clsdp",
+                                 config={}, commit="c", instruction_split="heldout", parameters=Parameters(1, 0),
+                                 episodes=episodes), path)
+        return path
+
+    out = tmp_path / "cmp"
+    comparison_command(["--results", str(stacking(tmp_path / "a" / "x.json", 100)),
+                        str(stacking(tmp_path / "b" / "x.json", 150)), "--out", str(out)])
+    text = out.with_suffix(".md").read_text()
+    assert "## Hand-overs" in text
+    assert "| 1 | cubeA -> cubeB | 3/3 | 3 | 0 (–) | 0 |" in text  # B over the goal before A was placed
+    assert "| 2 | cubeA -> cubeB | 3/3 | 0 | 3 (30) | 0 |" in text
+    lift = tmp_path / "lift"
+    comparison_command(["--results", str(_results(tmp_path / "l1.json", {0})), str(_results(tmp_path / "l2.json", {1})),
+                        "--out", str(lift)])
+    assert "Hand-overs" not in lift.with_suffix(".md").read_text()  # not a turn-taking task

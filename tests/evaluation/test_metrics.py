@@ -5,6 +5,7 @@ import pytest
 
 from clsdp.evaluation.metrics import (
     condition_progress,
+    handovers,
     holm_adjusted,
     paired_outcome,
     parameter_efficiency,
@@ -101,3 +102,30 @@ def test_holm_adjusted_steps_down_and_stays_monotone() -> None:
     assert holm_adjusted([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
     assert holm_adjusted([0.5, 0.6]) == [1.0, 1.0]  # capped at 1
     assert holm_adjusted([0.2]) == [0.2] and holm_adjusted([]) == []
+
+
+def _stack_episode(seed: int, **first_steps: int) -> Episode:
+    return Episode(seed=seed, instruction="stack", success_once=False, success_at_end=False, length=500,
+                   success_original_once=False, first_steps=first_steps)
+
+
+def test_handovers_tell_an_early_a_late_and_a_missing_next_arm_apart() -> None:
+    episodes = [
+        _stack_episode(0, cubeA_lifted=40, cubeA_placed=120, cubeB_over_goal=150),  # after, 30 steps later
+        _stack_episode(1, cubeA_lifted=40, cubeA_placed=100, cubeB_over_goal=110),  # after, 10 steps later
+        _stack_episode(2, cubeA_lifted=40, cubeA_placed=130, cubeB_over_goal=90),  # early: before A was placed
+        _stack_episode(3, cubeA_lifted=40, cubeB_over_goal=200),  # early: A never placed
+        _stack_episode(4, cubeA_lifted=40, cubeA_placed=140),  # never came
+        _stack_episode(5),  # nothing happened
+    ]
+    (a_to_b,) = handovers(episodes, ("cubeA", "cubeB"))
+    assert (a_to_b.below, a_to_b.above, a_to_b.episodes) == ("cubeA", "cubeB", 6)
+    assert (a_to_b.placed, a_to_b.early, a_to_b.after, a_to_b.never) == (4, 2, 2, 1)
+    assert a_to_b.median_delay == 20.0
+    three = handovers(episodes, ("cubeA", "cubeB", "cubeC"))
+    assert [(h.below, h.above) for h in three] == [("cubeA", "cubeB"), ("cubeB", "cubeC")]
+
+
+def test_no_handovers_from_files_without_the_placed_condition() -> None:
+    assert handovers([_stack_episode(0, cubeA_over_goal=100, cubeB_over_goal=200)], ("cubeA", "cubeB")) == []
+    assert handovers([_stack_episode(0, cubeA_placed=100)], ()) == []

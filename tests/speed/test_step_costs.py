@@ -2,8 +2,6 @@
 clear refusals."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -69,6 +67,7 @@ def test_all_times_every_method_trained_from_scratch_and_refuses_the_others(tiny
 
 
 def test_the_command_names_an_unknown_method() -> None:
-    run = subprocess.run([sys.executable, "-m", "clsdp.cli", "bench", "step-costs", "--methods", "dp4"],
-                         capture_output=True, text=True)
-    assert run.returncode != 0 and "unknown method 'dp4'" in run.stderr and "Traceback" not in run.stderr
+    with pytest.raises(SystemExit) as exit_info:  # one line, not a traceback
+        step_costs_command(["--methods", "dp4"])
+    message = str(exit_info.value.code)
+    assert message.startswith("clsdp bench step-costs: ") and "unknown method 'dp4'" in message and "\n" not in message

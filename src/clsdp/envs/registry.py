@@ -12,6 +12,9 @@ class TaskSpec:
     name: str
     num_agents: int
     max_episode_steps: int
+    handover: tuple[str, ...] = ()
+    """Objects placed in turn, one arm each (the stacking tasks' cubes, bottom first): each reports
+    `<object>_placed` and `<object>_over_goal`, from which the report reads every hand-over."""
 
     @property
     def env_id(self) -> str:
@@ -24,9 +27,9 @@ TASK_SPECS: dict[str, TaskSpec] = {
     for spec in (
         TaskSpec("LiftBarrier", 2, 500),
         TaskSpec("PlaceFood", 2, 500),
-        TaskSpec("TwoRobotsStackCube", 2, 500),
+        TaskSpec("TwoRobotsStackCube", 2, 500, handover=("cubeA", "cubeB")),
         TaskSpec("CameraAlignment", 3, 1500),
-        TaskSpec("ThreeRobotsStackCube", 3, 800),
+        TaskSpec("ThreeRobotsStackCube", 3, 800, handover=("cubeA", "cubeB", "cubeC")),
         TaskSpec("TakePhoto", 4, 1500),
     )
 }

@@ -26,7 +26,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from clsdp.atomic import atomic_write_outputs
-from clsdp.evaluation.metrics import ConditionProgress, condition_progress, paired_outcome
+from clsdp.envs.registry import task_spec
+from clsdp.evaluation.metrics import ConditionProgress, HandOver, condition_progress, handovers, paired_outcome
 from clsdp.evaluation.report import Cell, ReportError, success_cell
 from clsdp.evaluation.results import EvalResults, load_results_files
 
@@ -53,6 +54,8 @@ class Row:
     failures: int
     episodes_in_file: int
     """The file's episodes; more than `success.episodes` when only the common seeds are compared."""
+    handovers: tuple[HandOver, ...] = ()
+    """A turn-taking task's hand-overs (`metrics.handovers`); empty for other tasks and older files."""
 
 
 @dataclass(frozen=True)
@@ -92,7 +95,7 @@ def _row(path: Path, name: str, results: EvalResults, episodes_in_file: int) -> 
     failed = [e for e in results.episodes if not e.success_once]
     return Row(name, results.checkpoint, success_cell(str(path), results), original,
                tuple(condition_progress(results.episodes)), tuple(condition_progress(failed)), len(failed),
-               episodes_in_file)
+               episodes_in_file, tuple(handovers(results.episodes, task_spec(results.task).handover)))
 
 
 def _distinct_names(loaded: Sequence[tuple[Path, EvalResults]]) -> list[str]:
@@ -191,6 +194,17 @@ def render_markdown(comparison: Comparison, command: str) -> str:
     lines += ["", "## Conditions in the failed episodes", "",
               "The same over each file's episodes that the strict check failed: how far the failures got.", "",
               *_conditions_table(comparison, lambda row: row.failed_conditions, with_failures=True)]
+    if any(row.handovers for row in comparison.rows):
+        lines += ["", "## Hand-overs", "", "Per file and pair of cubes placed in turn: episodes in which the lower "
+                  "cube was placed; the upper cube came over the goal before that (early: the waiting arm moved in "
+                  "too soon), after it (median steps from placed to over the goal), or never though the lower cube "
+                  "was placed (the waiting arm stayed). Files without the placed condition are left out.", "",
+                  "| # | hand-over | placed | early | after (median delay) | never |", "|---|---|---|---|---|---|"]
+        for k, row in enumerate(comparison.rows, 1):
+            for h in row.handovers:
+                delay = MISSING if h.median_delay is None else f"{h.median_delay:.0f}"
+                lines.append(f"| {k} | {h.below} -> {h.above} | {h.placed}/{h.episodes} | {h.early} | {h.after} "
+                             f"({delay}) | {h.never} |")
     lines += ["", "## Pairs", "", "Per pair of runs, the seeds that one solved and the other did not (strict check), "
               "and the exact McNemar test's two-sided p-value on them.", "",
               "| first | second | only first | only second | both | p |", "|---|---|---|---|---|---|"]
@@ -201,7 +215,15 @@ def render_markdown(comparison: Comparison, command: str) -> str:
 
 def comparison_dict(comparison: Comparison, command: str) -> dict:
     return {"schema": SCHEMA, "command": command, "task": comparison.task,
-            "rows": [asdict(row) for row in comparison.rows], "pairs": [asdict(p) for p in comparison.pairs]}
+            "rows": [_row_dict(row) for row in comparison.rows], "pairs": [asdict(p) for p in comparison.pairs]}
+
+
+def _row_dict(row: Row) -> dict:
+    """A row's JSON; `handovers` only where the task has them (files of other tasks read as before)."""
+    data = asdict(row)
+    if not row.handovers:
+        del data["handovers"]
+    return data
 
 
 def make_comparison(paths: Sequence[Path], out: Path, command: str, common_seeds: bool = False) -> Comparison:

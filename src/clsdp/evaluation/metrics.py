@@ -1,5 +1,5 @@
 """Pure metrics of evaluation episodes: success rate, Wilson score interval, paired McNemar test,
-parameter efficiency.
+condition progress, hand-overs, parameter efficiency.
 
 Reads nothing and writes nothing; `clsdp.evaluation.report` builds the tables from these.
 """
@@ -114,6 +114,45 @@ def condition_progress(episodes: Sequence[Episode]) -> list[ConditionProgress]:
         steps = [e.first_steps[name] for e in episodes if name in e.first_steps]
         rows.append(ConditionProgress(name, len(steps), len(episodes), float(median(steps)), steps.count(1)))
     return sorted(rows, key=lambda r: (-r.reached, r.median_first_step, r.name))
+
+
+@dataclass(frozen=True)
+class HandOver:
+    """One hand-over of a turn-taking task (`below` placed, then the next arm brings `above` over the
+    goal), over a file's episodes, from their first steps."""
+
+    below: str
+    above: str
+    episodes: int
+    placed: int
+    """Episodes in which `below` was placed."""
+    early: int
+    """Episodes in which `above` came over the goal before `below` was placed (or where it never was):
+    the waiting arm moved in too soon."""
+    after: int
+    """Episodes in which `above` came over the goal after `below` was placed."""
+    never: int
+    """Episodes in which `below` was placed and `above` never came over the goal: the waiting arm stayed."""
+    median_delay: float | None
+    """Median steps from `below` placed to `above` over the goal, over the `after` episodes."""
+
+
+def handovers(episodes: Sequence[Episode], order: Sequence[str]) -> list[HandOver]:
+    """The hand-overs between consecutive objects of `order` (a task's `TaskSpec.handover`); none when the
+    episodes do not record `<object>_placed` (evaluated before the condition existed)."""
+    if not any(f"{name}_placed" in e.first_steps or f"{name}_lifted" in e.first_steps
+               for e in episodes for name in order):
+        return []
+    rows = []
+    for below, above in zip(order, order[1:], strict=False):
+        placed_at = [e.first_steps.get(f"{below}_placed") for e in episodes]
+        over_at = [e.first_steps.get(f"{above}_over_goal") for e in episodes]
+        early = sum(o is not None and (p is None or o < p) for p, o in zip(placed_at, over_at, strict=True))
+        delays = [o - p for p, o in zip(placed_at, over_at, strict=True) if p is not None and o is not None and o >= p]
+        never = sum(p is not None and o is None for p, o in zip(placed_at, over_at, strict=True))
+        rows.append(HandOver(below, above, len(episodes), sum(p is not None for p in placed_at), early, len(delays),
+                             never, float(median(delays)) if delays else None))
+    return rows
 
 
 def parameter_efficiency(success_percents: Sequence[float], parameters: float) -> float:
