@@ -367,3 +367,19 @@ def test_attention_results_add_their_section_only_when_given(results_dir: Path, 
     with pytest.raises(SystemExit):
         run(["--results", str(results_dir), "--out", str(tmp_path / "bad"), "--attention", str(attention)])
     assert not (tmp_path / "bad.md").exists()
+
+
+def test_a_stacking_cell_gets_its_handovers_and_other_tasks_none(tmp_path: Path) -> None:
+    stacking = _results("TwoRobotsStackCube", "clsdp", 0, 3)
+    for i, episode in enumerate(stacking["episodes"]):  # A placed at 100; B over the goal at 90, 130, never
+        episode["length"] = 500
+        episode["first_steps"] = {"cubeA_lifted": 40, "cubeA_placed": 100, **({"cubeB_over_goal": 90 + 40 * i}
+                                                                            if i < 2 else {})}
+    _write(tmp_path / "r" / "stack.json", stacking)
+    _write(tmp_path / "r" / "lift.json", _results("LiftBarrier", "clsdp", 1, 3))
+    run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    text = (tmp_path / "out.md").read_text()
+    assert "## Hand-overs" in text
+    assert "| TwoRobotsStackCube | CLS-DP (ours) | cubeA -> cubeB | 3/3 | 1 | 1 (30) | 1 |" in text
+    (row,) = json.loads((tmp_path / "out.json").read_text())["handovers"]
+    assert row["task"] == "TwoRobotsStackCube" and row["handovers"][0]["median_delay"] == 30.0

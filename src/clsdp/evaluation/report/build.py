@@ -14,7 +14,14 @@ from pathlib import Path
 from statistics import fmean
 
 from clsdp.envs.registry import TASK_SPECS
-from clsdp.evaluation.metrics import SuccessKey, condition_progress, holm_adjusted, paired_outcome, parameter_efficiency
+from clsdp.evaluation.metrics import (
+    SuccessKey,
+    condition_progress,
+    handovers,
+    holm_adjusted,
+    paired_outcome,
+    parameter_efficiency,
+)
 from clsdp.evaluation.report.cells import ReportError, method_order, success_cell
 from clsdp.evaluation.report.model import (
     AGENT_GROUPS,
@@ -112,8 +119,11 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
     progress = tuple((t, by_method[m][t][1].method_label, tuple(condition_progress(by_method[m][t][1].episodes)))
                      for t in TASK_SPECS for m in method_order(by_method)
                      if t in by_method[m] and any(e.first_steps for e in by_method[m][t][1].episodes))
+    turns = tuple((t, by_method[m][t][1].method_label, found) for t in TASK_SPECS for m in method_order(by_method)
+                  if t in by_method[m]
+                  and (found := tuple(handovers(by_method[m][t][1].episodes, TASK_SPECS[t].handover))))
     return Report(key, tuple((str(p), r) for p, r in loaded), tuple(table_ii), tuple(table_iii), tuple(original),
-                  progress, paired=_paired(by_method, table_ii, key))
+                  progress, turns, paired=_paired(by_method, table_ii, key))
 
 
 def _paired(by_method: dict[str, dict[str, tuple[str, EvalResults]]], table_ii: Sequence[MethodRow],

@@ -8,6 +8,7 @@ report has them; a deterministic function of the report and its command line, so
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import asdict
 
 from clsdp.evaluation.report.model import REFERENCE_METHOD, MethodRow, Report
 
@@ -61,4 +62,7 @@ def report_dict(report: Report, command: str) -> dict:
                                              "median_first_step": c.median_first_step,
                                              "from_first_step": c.from_first_step} for c in conditions]}
                             for t, label, conditions in report.progress]
+    if report.handovers:
+        data["handovers"] = [{"task": t, "method_label": label, "handovers": [asdict(h) for h in found]}
+                             for t, label, found in report.handovers]
     return data

@@ -111,6 +111,22 @@ def _progress(report: Report) -> list[str]:
     return lines
 
 
+def _handovers(report: Report) -> list[str]:
+    lines = ["## Hand-overs: when the next arm comes", "",
+             "Per turn-taking task (the stacking ones) and method, each pair of cubes placed in turn: episodes "
+             "in which the lower cube was placed; the upper cube came over the goal before that (early: the "
+             "waiting arm moved in too soon), after it (median steps from placed to over the goal), or never "
+             "though the lower cube was placed (the waiting arm stayed).", "",
+             "| task | method | hand-over | placed | early | after (median delay) | never |",
+             "|---|---|---|---|---|---|---|"]
+    for task, label, found in report.handovers:
+        for h in found:
+            delay = "-" if h.median_delay is None else f"{h.median_delay:.0f}"
+            lines.append(f"| {task} | {label} | {h.below} -> {h.above} | {h.placed}/{h.episodes} | {h.early} | "
+                         f"{h.after} ({delay}) | {h.never} |")
+    return lines
+
+
 def _sources(report: Report) -> list[str]:
     lines = ["## Sources", "", "| file | task | method | episodes | split | preset | encoder | commit | checkpoint |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -160,6 +176,8 @@ def render_markdown(report: Report, command: str) -> str:
         parts.append(_paired_section(report.paired))
     if report.progress:
         parts.append(_progress(report))
+    if report.handovers:
+        parts.append(_handovers(report))
     if report.attention:
         parts.append(_attention(report.attention))
     parts.append(_sources(report))

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from statistics import fmean
 
 from clsdp.envs.registry import TASK_SPECS
-from clsdp.evaluation.metrics import ConditionProgress, PairedOutcome, SuccessKey
+from clsdp.evaluation.metrics import ConditionProgress, HandOver, PairedOutcome, SuccessKey
 from clsdp.evaluation.report.cells import Cell
 from clsdp.evaluation.results import EvalResults
 from clsdp.methods import METHODS
@@ -132,6 +132,8 @@ class Report:
     """Table II under RoboFactory's original checks; empty when a file does not record them."""
     progress: tuple[tuple[str, str, tuple[ConditionProgress, ...]], ...] = ()
     """(task, method label, conditions) for the files that record first steps."""
+    handovers: tuple[tuple[str, str, tuple[HandOver, ...]], ...] = ()
+    """(task, method label, hand-overs) of the turn-taking tasks' files that record them (`metrics.handovers`)."""
     attention: tuple[AttentionRow, ...] = ()
     """The contextualizer prior's text-vs-image attention (`clsdp analyze attention` files), when given."""
     paired: tuple[PairedCell, ...] = ()
