@@ -11,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 TASK=${1:-TwoRobotsStackCube}
 DATA=${DATA:-outputs/stack_pacing/after/$TASK.zarr}
-LEVERS=${LEVERS:-"steps16k:16000: h16:4000:dims.horizon=16,dims.n_action_steps=8"}
+LEVERS=${LEVERS:-"steps16k:16000: h16:4000:action_expert.dims.horizon=16,action_expert.dims.n_action_steps=8,contextualizer.dims.horizon=16,contextualizer.dims.n_action_steps=8"}
 OUT=docs/learning/stack_levers
 mkdir -p "$OUT"
 results=(docs/learning/state_only/"$TASK"_pacing_after_state_dp.json)

@@ -3,15 +3,18 @@
 # (scripts/experiments/state_only.sh: own joints + exact object poses, 4000 steps per agent) on 150 demos
 # of the expert before the pacing change (commit BEFORE) and after it (commit AFTER), each side run by its
 # commit's package (a git worktree under outputs/snapshots/), same demo seeds, judged on the same 50
-# validation seeds, paired by seed:
+# validation seeds, paired by seed; two trainings a side (training seeds 0 and 1, SEEDS):
 #   bash scripts/experiments/stack_pacing.sh [TASK]        (default TwoRobotsStackCube)
-# Writes docs/learning/state_only/TASK_pacing_{before,after}_* and docs/learning/stack_pacing/TASK.md
+# Writes docs/learning/state_only/TASK_pacing_{before,after}[_seed1]_* and docs/learning/stack_pacing/TASK.md
 # (the paired comparison). Resumable (finished demos, stores, runs and results are kept). ~45 min a side.
+# AFTER is the commit of the pacing change; the committed run's after side ran the package of 5de0723
+# (its expert is 7655345's; the two commits differ in a script only).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 TASK=${1:-TwoRobotsStackCube}
 BEFORE=${BEFORE:-c016a99}
-AFTER=${AFTER:-HEAD}
+AFTER=${AFTER:-7655345}
+SEEDS=${SEEDS:-0 1}
 WORK=outputs/stack_pacing
 OUT=docs/learning/stack_pacing
 export OMP_NUM_THREADS=1
@@ -27,8 +30,15 @@ for side in ${SIDES:-after before}; do
     --camera-height 128 --camera-width 128 --out "$demos" > "$WORK/${side}_demos.log" 2>&1
   data=$WORK/$side/$TASK.zarr
   [ -d "$data" ] || "${clsdp[@]}" data build --demos "$demos/$TASK" --out "$data" --image-size 64 --val-ratio 0.1
-  CLSDP="${clsdp[*]}" DATA=$data TAG=_pacing_$side SPLIT=val EPISODES=50 STEPS=4000 \
-    bash scripts/experiments/state_only.sh "$TASK"
+  for seed in $SEEDS; do
+    tag=_pacing_$side; [ "$seed" = 0 ] || tag=${tag}_seed$seed
+    CLSDP="${clsdp[*]}" DATA=$data TAG=$tag SEED=$seed SPLIT=val EPISODES=50 STEPS=4000 \
+      bash scripts/experiments/state_only.sh "$TASK"
+  done
 done
-.venv/bin/clsdp report compare --results docs/learning/state_only/"$TASK"_pacing_{before,after}_state_dp.json \
-  --out "$OUT/$TASK"
+results=()
+for seed in $SEEDS; do
+  suffix=; [ "$seed" = 0 ] || suffix=_seed$seed
+  results+=(docs/learning/state_only/"$TASK"_pacing_{before,after}${suffix}_state_dp.json)
+done
+.venv/bin/clsdp report compare --results "${results[@]}" --out "$OUT/$TASK"

@@ -8,7 +8,7 @@
 # Writes docs/learning/state_only/TASK_* (TASK${TAG}_* with TAG set, e.g. TAG=_16k STEPS=16000: a
 # variant beside the first run, in its own run folder). SPLIT=val evaluates on the validation seeds (the
 # split every recipe choice is made on; default eval, the split of the first committed runs). OVERRIDES are
-# `clsdp train --override` values (a recipe lever, e.g. OVERRIDES="dims.horizon=16 dims.n_action_steps=8").
+# `clsdp train --override` values (a recipe lever, e.g. OVERRIDES="stage2.lr=1e-4"); SEED the training seed (0).
 # LiftBarrier: ~10 min.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -23,6 +23,7 @@ WORKERS=${WORKERS:-2}
 TAG=${TAG:-}
 SPLIT=${SPLIT:-eval}
 OVERRIDES=${OVERRIDES:-}
+SEED=${SEED:-0}
 RUN=outputs/experiments/state_only/$TASK$TAG
 OUT=docs/learning/state_only
 export OMP_NUM_THREADS=1
@@ -31,7 +32,7 @@ agents=$($CLSDP tasks | awk -v task="$TASK" '$1 == task {print $3}')
 mkdir -p "$RUN" "$OUT"
 for agent in $(seq 0 $((agents - 1))); do  # WORKERS agents at a time, one core each
   $CLSDP train action-expert --method state_dp --dataset "$DATA" --out "$RUN" --agent "$agent" --steps "$STEPS" \
-    --seed 0 --resume ${OVERRIDES:+--override $OVERRIDES} > "$RUN/agent$agent.log" 2>&1 &
+    --seed "$SEED" --resume ${OVERRIDES:+--override $OVERRIDES} > "$RUN/agent$agent.log" 2>&1 &
   if (( (agent + 1) % WORKERS == 0 )); then wait; fi
 done
 wait
