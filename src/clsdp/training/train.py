@@ -196,6 +196,17 @@ def _check_previous_image_size(previous: Path | None, cfg: ExperimentConfig) -> 
                          f"stage again at {cfg.dims.image_size} px")
 
 
+def _with_previous_stage_as_trained(cfg: ExperimentConfig, spec: MethodSpec, stage: str,
+                                    previous: Path | None) -> ExperimentConfig:
+    """`cfg` with the previous stage's optimizer settings as that stage ran (its checkpoint's), so a
+    stage-2 checkpoint, and every results file evaluated from it, records how stage 1 was trained
+    (its steps, seed, ...) rather than the preset's defaults."""
+    if previous is None:
+        return cfg
+    field = spec.train_field(spec.previous_stage(stage))
+    return dataclasses.replace(cfg, **{field: getattr(read_checkpoint_config(previous)[0], field)})
+
+
 def _previous_checkpoint(job: TrainJob, spec: MethodSpec, agent: int | None) -> Path | None:
     """The latest checkpoint of the stage before `job.stage` (None for a method's first stage)."""
     previous = spec.previous_stage(job.stage)
@@ -246,6 +257,7 @@ def train_one(job: TrainJob, spec: MethodSpec, cfg: ExperimentConfig, agent: int
     previous = _previous_checkpoint(job, spec, agent)
     _check_same_data(previous, data, job.dataset, "train that stage again on this dataset")
     _check_previous_image_size(previous, cfg)
+    cfg = _with_previous_stage_as_trained(cfg, spec, job.stage, previous)
     seed_initialization(spec.train_config(cfg, job.stage).seed, agent)
     stage = build_stage(job.stage, cfg, data.normalizer, previous)
     stage = dataclasses.replace(stage, extra_config={**stage.extra_config, **data.provenance})
