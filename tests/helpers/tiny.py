@@ -54,7 +54,7 @@ def save_tiny_siglip(folder: Path) -> Path:
 def tiny_config(text_dir: Path, num_agents: int = 2, kind: str = "minilm+scratch-resnet", steps: int = 20) -> ExperimentConfig:
     """Everything small: 32 px images, latent 8, width-32 Transformers, U-Net (32, 64), K = 10."""
     dims = TaskDims(num_agents=num_agents, history=3, horizon=8, n_action_steps=6, image_size=32)
-    encoders = PriorEncoderConfig(kind=kind, pretrained_path=str(text_dir), max_text_tokens=16,
+    encoders = PriorEncoderConfig(kind=kind, pretrained_path=str(text_dir), max_text_tokens=32,
                                   scratch_resnet=ResNetConfig(width=16, stem_pool=False))
     ctx = ContextualizerConfig(dims=dims, prior_encoders=encoders, latent_dim=8, d_model=32, n_heads=4,
                                fusion_layers=1, encoder_layers=1, decoder_layers=1, dropout=0.0)

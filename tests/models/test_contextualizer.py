@@ -40,10 +40,11 @@ def test_module_shapes_and_attention_maps(tiny_cfg: ExperimentConfig) -> None:
     model, batch = _model_and_batch(tiny_cfg)
     mu, logsig, attention = model.prior(batch[OBS_IMAGE][:, -1], list(batch["instruction"]), return_attention=True)
     assert mu.shape == logsig.shape == (4, 8)
-    (weights,) = attention.maps  # the fused query over 16 text slots + 2x2 cells of a 32 px image
-    assert weights.shape == (4, 16 + 4) and attention.num_text == 16
+    slots = tiny_cfg.contextualizer.prior_encoders.max_text_tokens
+    (weights,) = attention.maps  # the fused query over the text slots + 2x2 cells of a 32 px image
+    assert weights.shape == (4, slots + 4) and attention.num_text == slots
     assert torch.allclose(weights.sum(-1), torch.ones(4), atol=1e-5)
-    assert torch.all(weights[:, :16][~attention.text_valid] == 0)  # padded text slots get no weight
+    assert torch.all(weights[:, :slots][~attention.text_valid] == 0)  # padded text slots get no weight
     text, image = attention.masses()
     assert text.shape == image.shape == (1, 4) and torch.allclose(text + image, torch.ones(1, 4), atol=1e-5)
     assert torch.all(text > 0) and torch.all(image > 0)  # the query attends over both modalities

@@ -25,8 +25,8 @@ PHRASINGS_PER_SPLIT = 100
 _OPENERS = ("", "Please ", "Robots, ", "Team, ", "Now ", "Together, ", "Work together and ")
 _CLOSERS = ("", " carefully", " as a team", " without dropping anything", " step by step", " smoothly")
 
-_HELDOUT_OPENERS = ("", "Arms, ", "Okay, ", "Alright crew, ", "Next task: ", "Listen: ")
-_HELDOUT_CLOSERS = ("", " with care", " please", " in one go", " nice and slow", ", thanks")
+_HELDOUT_OPENERS = ("", "Arms, ", "Okay, ", "Crew, ", "Next: ", "Listen: ")
+_HELDOUT_CLOSERS = ("", " with care", " please", " at once", " slowly", ", thanks")
 
 _CORES: dict[str, tuple[str, ...]] = {
     "LiftBarrier": (
