@@ -29,6 +29,7 @@ from clsdp.atomic import atomic_write_outputs
 from clsdp.envs.registry import task_spec
 from clsdp.evaluation.metrics import ConditionProgress, HandOver, condition_progress, handovers, paired_outcome
 from clsdp.evaluation.report import Cell, ReportError, success_cell
+from clsdp.evaluation.report.markdown import HANDOVER_COLUMNS, HANDOVER_EXPLAINED, handover_cells
 from clsdp.evaluation.results import EvalResults, load_results_files
 
 SCHEMA = "clsdp.comparison/1"
@@ -195,16 +196,10 @@ def render_markdown(comparison: Comparison, command: str) -> str:
               "The same over each file's episodes that the strict check failed: how far the failures got.", "",
               *_conditions_table(comparison, lambda row: row.failed_conditions, with_failures=True)]
     if any(row.handovers for row in comparison.rows):
-        lines += ["", "## Hand-overs", "", "Per file and pair of cubes placed in turn: episodes in which the lower "
-                  "cube was placed; the upper cube came over the goal before that (early: the waiting arm moved in "
-                  "too soon), after it (median steps from placed to over the goal), or never though the lower cube "
-                  "was placed (the waiting arm stayed). Files without the placed condition are left out.", "",
-                  "| # | hand-over | placed | early | after (median delay) | never |", "|---|---|---|---|---|---|"]
-        for k, row in enumerate(comparison.rows, 1):
-            for h in row.handovers:
-                delay = MISSING if h.median_delay is None else f"{h.median_delay:.0f}"
-                lines.append(f"| {k} | {h.below} -> {h.above} | {h.placed}/{h.episodes} | {h.early} | {h.after} "
-                             f"({delay}) | {h.never} |")
+        lines += ["", "## Hand-overs", "", f"Per file and {HANDOVER_EXPLAINED} Files without the placed condition "
+                  "are left out.", "", f"| # | {HANDOVER_COLUMNS} |", "|---|---|---|---|---|---|"]
+        lines += [f"| {k} | {handover_cells(h, MISSING)} |" for k, row in enumerate(comparison.rows, 1)
+                  for h in row.handovers]
     lines += ["", "## Pairs", "", "Per pair of runs, the seeds that one solved and the other did not (strict check), "
               "and the exact McNemar test's two-sided p-value on them.", "",
               "| first | second | only first | only second | both | p |", "|---|---|---|---|---|---|"]

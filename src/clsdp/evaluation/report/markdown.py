@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 from clsdp.envs.registry import TASK_SPECS
+from clsdp.evaluation.metrics import HandOver
 from clsdp.evaluation.report.model import (
     AGENT_GROUPS,
     REFERENCE_METHOD,
@@ -111,19 +112,25 @@ def _progress(report: Report) -> list[str]:
     return lines
 
 
+HANDOVER_COLUMNS = "hand-over | placed | early | after (median delay) | never"
+HANDOVER_EXPLAINED = ("each pair of cubes placed in turn: episodes in which the lower cube was placed; the upper "
+                      "cube came over the goal before that (early: the waiting arm moved in too soon), after it "
+                      "(median steps from placed to over the goal), or never though the lower cube was placed "
+                      "(the waiting arm stayed).")
+
+
+def handover_cells(h: HandOver, missing: str = "-") -> str:
+    """One hand-over as the cells of HANDOVER_COLUMNS (`missing`: the delay where no episode came after)."""
+    delay = missing if h.median_delay is None else f"{h.median_delay:.0f}"
+    return f"{h.below} -> {h.above} | {h.placed}/{h.episodes} | {h.early} | {h.after} ({delay}) | {h.never}"
+
+
 def _handovers(report: Report) -> list[str]:
     lines = ["## Hand-overs: when the next arm comes", "",
-             "Per turn-taking task (the stacking ones) and method, each pair of cubes placed in turn: episodes "
-             "in which the lower cube was placed; the upper cube came over the goal before that (early: the "
-             "waiting arm moved in too soon), after it (median steps from placed to over the goal), or never "
-             "though the lower cube was placed (the waiting arm stayed).", "",
-             "| task | method | hand-over | placed | early | after (median delay) | never |",
-             "|---|---|---|---|---|---|---|"]
+             f"Per turn-taking task (the stacking ones) and method, {HANDOVER_EXPLAINED}", "",
+             f"| task | method | {HANDOVER_COLUMNS} |", "|---|---|---|---|---|---|---|"]
     for task, label, found in report.handovers:
-        for h in found:
-            delay = "-" if h.median_delay is None else f"{h.median_delay:.0f}"
-            lines.append(f"| {task} | {label} | {h.below} -> {h.above} | {h.placed}/{h.episodes} | {h.early} | "
-                         f"{h.after} ({delay}) | {h.never} |")
+        lines += [f"| {task} | {label} | {handover_cells(h)} |" for h in found]
     return lines
 
 
