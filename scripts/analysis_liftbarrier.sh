@@ -18,4 +18,4 @@ done
 $CLSDP analyze attention --task LiftBarrier --checkpoint "$OUT/clsdp" "${CAM[@]}" --seeds 20 --instructions 20 \
   --out docs/analysis/attention_LiftBarrier
 $CLSDP report --results docs/results/liftbarrier_cpu --out docs/results/liftbarrier_cpu_report \
-  --attention docs/analysis/attention_LiftBarrier/attention.json
+  --attention docs/analysis/attention_LiftBarrier/attention.json --allow-incomplete

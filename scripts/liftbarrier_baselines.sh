@@ -25,4 +25,5 @@ for method in $METHODS; do
   CLSDP=$CLSDP bash scripts/benchmark_cell.sh LiftBarrier "$method"
 done
 
-$CLSDP report --results docs/results/benchmark_cpu/LiftBarrier_*.json --out docs/results/liftbarrier_all_report
+$CLSDP report --results docs/results/benchmark_cpu/LiftBarrier_*.json --out docs/results/liftbarrier_all_report \
+  --allow-incomplete  # the committed cells predate the provenance rule (docs/results/README.md)

@@ -87,6 +87,6 @@ for f in "$OUT"/*/*/*/metrics.jsonl; do  # every run's logged training and valid
 done
 $CLSDP diagnose curves --runs "$RESULTS/metrics/clsdp" "$RESULTS/metrics/wo_cls" "$RESULTS/metrics/dp" \
   --out "$RESULTS/learning_curves"
-$CLSDP report --results "$RESULTS" --out docs/results/liftbarrier_cpu_report
+$CLSDP report --results "$RESULTS" --out docs/results/liftbarrier_cpu_report --allow-incomplete  # committed cells predate the provenance rule
 stamp "done"
 cat "$OUT/logs/timeline.txt" >> "$RESULTS/timeline.txt"  # every run's timeline, appended

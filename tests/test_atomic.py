@@ -21,7 +21,7 @@ def test_a_failed_write_leaves_neither_the_target_nor_the_temporary(tmp_path: Pa
 
 
 @pytest.mark.parametrize("argv", [
-    ["report", "--results", str(RESULTS / "LiftBarrier_clsdp.json")],
+    ["report", "--results", str(RESULTS / "LiftBarrier_clsdp.json"), "--allow-incomplete"],
     ["report", "compare", "--results", str(RESULTS / "LiftBarrier_clsdp.json"), str(RESULTS / "LiftBarrier_dp.json")],
     ["diagnose", "curves", "--runs", str(RESULTS / "metrics" / "clsdp")],
 ])

@@ -53,7 +53,7 @@ def test_a_full_disk_while_writing_a_report_names_the_file(tmp_path: Path, monke
     monkeypatch.setattr(atomic.os, "replace", no_space)
     results = Path(__file__).resolve().parents[1] / "docs" / "results" / "liftbarrier_cpu" / "LiftBarrier_clsdp.json"
     out = tmp_path / "report"
-    message = _one_line(["report", "--results", str(results), "--out", str(out)])
+    message = _one_line(["report", "--results", str(results), "--out", str(out), "--allow-incomplete"])
     assert f"writing {out}" in message and not list(tmp_path.iterdir())
 
 

@@ -152,7 +152,7 @@ def test_states_follow_the_outputs_and_a_finished_cell_needs_no_training(tmp_pat
     assert state["LiftBarrier/demos"].state == state["LiftBarrier/dataset"].state == TODO
     assert state["report"].state == TODO
     # The report made by hand with `clsdp report` quotes the command the benchmark's report step records.
-    report_command(["--results", str(paths.results_dir), "--out", str(paths.report)])
+    report_command(["--results", str(paths.results_dir), "--out", str(paths.report), "--allow-incomplete"])
     assert make_plan(config, paths).status["report"].state == DONE
     paths.report.with_suffix(".md").write_text("edited\n")
     assert make_plan(config, paths).status["report"].state == TODO

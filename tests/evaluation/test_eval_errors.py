@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import json
+import shlex
 import shutil
 from pathlib import Path
 
 import pytest
+import tyro
 
 from clsdp.cli import main
+from clsdp.evaluation.evaluate import EvalArgs
 from clsdp.locks import writing
+from clsdp.provenance import args_config
 from clsdp.runs.layout import EMA_FILE, latest_checkpoint
 
 
@@ -32,6 +36,7 @@ def test_zero_episodes_is_refused_before_loading(tmp_path: Path) -> None:
     (["--max-steps", "-4"], "--max-steps must be >= 1, got -4"),  # was: refused after the episode
     (["--num-inference-steps", "0"], "--num-inference-steps must be >= 1, got 0"),  # was: DDIM-10, recorded as 0
     (["--workers", "0"], "--workers must be >= 1, got 0"),
+    (["--n-action-steps", "0"], "--n-action-steps must be >= 1, got 0"),
     (["--sampler", "ddim10"], "--sampler must be ddpm or ddim, got 'ddim10'"),
     (["--video-episodes", "5"], "--video-episodes [5] are not among this run's 2 episodes (0..1)"),  # was: IndexError
 ])
@@ -110,7 +115,13 @@ def test_an_existing_results_file_is_kept_unless_overwrite(run_root: Path, tmp_p
     assert f"{out} exists (an earlier evaluation's results): --overwrite" in message and out.read_text() == "{}"
     main(["eval", "--task", "LiftBarrier", "--method", "wo_cls", "--checkpoint", str(run_root), "--episodes", "1",
           "--camera-height", "12", "--camera-width", "16", "--max-steps", "2", "--out", str(out), "--overwrite"])
-    assert json.loads(out.read_text())["episodes"]
+    results = json.loads(out.read_text())
+    assert results["episodes"]
+    # the recorded command is the evaluation's own: parsed again, it gives the recorded config
+    command = results["config"]["command"]
+    assert command.startswith("clsdp eval --task LiftBarrier --checkpoint ") and command.endswith("--overwrite")
+    again = tyro.cli(EvalArgs, args=shlex.split(command)[2:])
+    assert {**args_config(again), "command": command} == results["config"]
 
 
 def test_an_evaluation_into_a_results_file_being_written_is_refused(run_root: Path, tmp_path: Path) -> None:
@@ -120,3 +131,23 @@ def test_an_evaluation_into_a_results_file_being_written_is_refused(run_root: Pa
                           "16", "--max-steps", "2", "--out", str(out)])
     assert f"{out} is being written by another process" in message
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_executed_length_the_chunk_cannot_hold_is_refused_naming_the_checkpoint(run_root: Path,
+                                                                                    tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    message = _error(["--checkpoint", str(run_root), "--episodes", "1", "--camera-height", "12", "--camera-width", "16",
+                      "--n-action-steps", "99", "--out", str(out)])
+    assert "--n-action-steps 99: " in message and str(run_root) in message and "can be executed" in message
+    assert not out.exists()
+
+
+def test_the_policies_execute_the_asked_length_of_each_chunk(run_root: Path) -> None:
+    from clsdp.methods import DeploySettings, get_method
+    from clsdp.runs.team_loader import load_policies
+
+    spec = get_method("wo_cls")
+    trained = load_policies(run_root, spec, 2)[0].dims
+    policy = load_policies(run_root, spec, 2, DeploySettings(n_action_steps=1))[0]
+    assert trained.n_action_steps > 1 and policy.dims.n_action_steps == 1
+    assert policy.dims.executed_slice == slice(trained.history - 1, trained.history)

@@ -27,7 +27,9 @@ def _results(task: str, method: str, successes: int, n: int, num_agents: int = 2
     return {
         "schema": SCHEMA, "task": task, "num_agents": num_agents, "method": method,
         "method_label": labels.get(method, method), "preset": "cpu", "encoder": OFFLINE,
-        "checkpoint": f"runs/{method}/{task}", "config": {"horizon": 16}, "commit": "abc1234",
+        "checkpoint": f"runs/{method}/{task}", "commit": "abc1234",
+        "config": {"horizon": 16, "command": f"clsdp eval --task {task} --method {method}"},
+        "dataset_fingerprint": "f" * 16, "trained_config": {"stage2": {"seed": 0}}, "trained_task": task,
         "instruction_split": "heldout", "seed_split": "eval",
         "parameters": {"deployment": 2_000_000, "training_only": training_only},
         "episodes": [{"seed": EVAL_SEED_START + i, "instruction": "lift the barrier together",
@@ -64,6 +66,7 @@ def test_the_trained_config_is_optional_and_round_trips(tmp_path: Path) -> None:
     """Files written before results recorded the training config load with None; a recorded one
     comes back as written; another type is refused, naming the file and the field."""
     data = _results("LiftBarrier", "clsdp", 1, 2)
+    del data["trained_config"]
     assert load_results(_write(tmp_path / "old.json", data)).trained_config is None
     assert load_results(_write(tmp_path / "null.json", {**data, "trained_config": None})).trained_config is None
     trained = {"method": "clsdp", "action_expert": {"latent_image_shift": 4}}
@@ -383,3 +386,43 @@ def test_a_stacking_cell_gets_its_handovers_and_other_tasks_none(tmp_path: Path)
     assert "| TwoRobotsStackCube | CLS-DP (ours) | cubeA -> cubeB | 3/3 | 1 | 1 (30) | 1 |" in text
     (row,) = json.loads((tmp_path / "out.json").read_text())["handovers"]
     assert row["task"] == "TwoRobotsStackCube" and row["handovers"][0]["median_delay"] == 30.0
+
+
+def _without_provenance(data: dict) -> dict:
+    """A file as the evaluations before the provenance rule wrote it: no command, fingerprint, trained
+    config or task."""
+    old = {k: v for k, v in data.items() if k not in ("dataset_fingerprint", "trained_config", "trained_task")}
+    return {**old, "config": {k: v for k, v in data["config"].items() if k != "command"}}
+
+
+def test_a_cell_without_its_provenance_is_refused_naming_the_file_and_what_it_lacks(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _write(tmp_path / "r" / "new.json", _results("LiftBarrier", "clsdp", 1, 3))
+    _write(tmp_path / "r" / "old.json", _without_provenance(_results("LiftBarrier", "dp", 1, 3)))
+    with pytest.raises(SystemExit):
+        run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'r' / 'old.json'}: no command, dataset_fingerprint, trained_config, trained_task, training_seed" in err
+    assert "new.json" not in err and "--allow-incomplete" in err
+    assert not (tmp_path / "out.md").exists()
+
+
+def test_allow_incomplete_takes_the_old_cells_and_lists_them(tmp_path: Path) -> None:
+    _write(tmp_path / "r" / "new.json", _results("LiftBarrier", "clsdp", 1, 3))
+    old = _results("LiftBarrier", "dp", 1, 3)
+    _write(tmp_path / "r" / "old.json", {**old, "commit": "unknown", "trained_config": {"stage2": {}}})
+    run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out"), "--allow-incomplete"])
+    markdown = (tmp_path / "out.md").read_text()
+    assert "--allow-incomplete" in markdown.splitlines()[2]  # the recorded command reproduces the report
+    assert "## Cells without full provenance" in markdown
+    assert f"| `{tmp_path / 'r' / 'old.json'}` | commit, training_seed |" in markdown
+    data = json.loads((tmp_path / "out.json").read_text())
+    assert data["incomplete_provenance"] == [{"file": str(tmp_path / "r" / "old.json"),
+                                              "missing": ["commit", "training_seed"]}]
+    assert [row["method"] for row in data["table_ii"]] == ["clsdp", "dp"]
+
+
+def test_a_complete_report_has_no_provenance_section(results_dir: Path, tmp_path: Path) -> None:
+    run(["--results", str(results_dir), "--out", str(tmp_path / "out")])
+    assert "provenance" not in (tmp_path / "out.md").read_text().lower()
+    assert "incomplete_provenance" not in json.loads((tmp_path / "out.json").read_text())

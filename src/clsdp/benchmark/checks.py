@@ -299,8 +299,10 @@ def check_results(recipe: TaskRecipe, step: Step, paths: BenchmarkPaths, preset:
 
 
 def report_command(paths: BenchmarkPaths) -> str:
-    """The `clsdp report` command line the benchmark's report records (and reproduces it)."""
-    return report_command_line([paths.results_dir], paths.report)
+    """The `clsdp report` command line the benchmark's report records (and reproduces it). A benchmark's
+    folder gathers cells over many commits, so its report lists the cells made before results recorded
+    their whole provenance (`--allow-incomplete`) instead of refusing them; the cells it makes are complete."""
+    return report_command_line([paths.results_dir], paths.report, allow_incomplete=True)
 
 
 def expected_report(paths: BenchmarkPaths) -> dict[str, str] | None:
@@ -310,7 +312,7 @@ def expected_report(paths: BenchmarkPaths) -> dict[str, str] | None:
     loaded = load_results_files([paths.results_dir])
     if not loaded:
         return None
-    report, command = build_report(loaded), report_command(paths)
+    report, command = build_report(loaded, allow_incomplete=True), report_command(paths)
     return {".md": render_markdown(report, command), ".json": json.dumps(report_dict(report, command), indent=2) + "\n"}
 
 

@@ -58,9 +58,9 @@ def _report_errors(prog: str) -> Iterator[None]:
 def report_command(argv: list[str]) -> None:
     """Table II / III (markdown, JSON, plot) from evaluation results files."""
     args = tyro.cli(ReportArgs, args=argv, prog="clsdp report")
-    command = report_command_line(args.results, args.out, args.key, args.attention)
+    command = report_command_line(args.results, args.out, args.key, args.attention, args.allow_incomplete)
     with _report_errors("clsdp report"):
-        make_report(args.results, args.out, args.key, command, args.attention)
+        make_report(args.results, args.out, args.key, command, args.attention, args.allow_incomplete)
     print(f"wrote {args.out}.md, {args.out}.json, {args.out}.png")
 
 

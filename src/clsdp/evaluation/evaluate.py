@@ -18,6 +18,7 @@ results file says `"seed_split": "demo"` and `clsdp report` refuses it in its ta
 from __future__ import annotations
 
 import dataclasses
+import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from clsdp.evaluation.rollout import RolloutSettings, evaluate
 from clsdp.locks import writing
 from clsdp.methods import DEFAULT_METHOD, DeploySettings, MethodName, MethodSpec, get_method
 from clsdp.models.action_expert import LatentFrom
-from clsdp.provenance import args_config, git_commit, package_tree
+from clsdp.provenance import PROGRAM, args_config, git_commit, package_tree
 from clsdp.runs.team_loader import TeamLoader, check_camera, check_task
 from clsdp.seeds import SeedSplit, split_seeds
 
@@ -54,6 +55,8 @@ class EvalArgs:
     sampler: str | None = None
     """ddpm (default: the checkpoint's) or ddim."""
     num_inference_steps: int | None = None
+    n_action_steps: int | None = None
+    """Actions executed of each predicted chunk before the policy plans again (default: the checkpoint's)."""
     latent_from: LatentFrom = "sample"
     """CLS-DP: z sampled from each agent's prior (the method), the prior's mean, or z = 0 (analyses)."""
     camera_height: int = 240
@@ -69,13 +72,31 @@ class EvalArgs:
     """Replace an existing results file at --out (without it, one is refused, as `clsdp data build` does)."""
 
 
+def eval_command_line(args: EvalArgs) -> str:
+    """The `clsdp eval` command line that runs `args` (every option that differs from its default), which
+    the results file records under `config.command`, however the evaluation was started."""
+    words = [PROGRAM, "eval"]
+    for spec in dataclasses.fields(args):
+        value = getattr(args, spec.name)
+        if spec.default is not dataclasses.MISSING and value == spec.default:
+            continue
+        flag = "--" + spec.name.replace("_", "-")
+        if isinstance(value, bool):
+            words.append(flag if value else f"--no-{spec.name.replace('_', '-')}")
+        elif isinstance(value, tuple):
+            words += [flag, *map(str, value)]
+        else:
+            words += [flag, str(value)]
+    return shlex.join(words)
+
+
 def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     """Evaluate and write the results file; return (path, results)."""
     _check_args(args)
     spec = task_spec(args.task)
     method = get_method(args.method)
     loader = TeamLoader(args.checkpoint, method.name, spec.num_agents,
-                        DeploySettings(args.sampler, args.num_inference_steps, args.latent_from))
+                        DeploySettings(args.sampler, args.num_inference_steps, args.latent_from, args.n_action_steps))
     seeds = split_seeds(args.seed_split, args.episodes, args.seed_offset)
     instruction_split = args.instruction_split or ("train" if args.seed_split == "demo" else "heldout")
     out = args.out or Path("results") / f"{spec.name}_{args.method}.json"
@@ -96,9 +117,9 @@ def _evaluate(args: EvalArgs, spec: TaskSpec, method: MethodSpec, loader: TeamLo
     check_task(args.checkpoint, method, spec.num_agents, spec.name)
     check_camera(args.checkpoint, method, spec.num_agents, (args.camera_height, args.camera_width))
     info = loader.describe()  # loads the checkpoints once here: a bad one fails before any worker starts
-    config, commit = args_config(args), git_commit()
+    config, commit = {**args_config(args), "command": eval_command_line(args)}, git_commit()
     journal = EvalJournal(journal_path(out), {
-        "config": {k: v for k, v in config.items() if k != "workers"}, "code": package_tree(),
+        "config": {k: v for k, v in config.items() if k not in ("workers", "command")}, "code": package_tree(),
         "weights": weights_identity(loader.deployed_checkpoints())})
     episodes = _episodes_resuming(journal, settings, seeds, args.workers)
     results = EvalResults(
@@ -117,7 +138,7 @@ def _evaluate(args: EvalArgs, spec: TaskSpec, method: MethodSpec, loader: TeamLo
 
 def _check_args(args: EvalArgs) -> None:
     """Refuse values that would run something other than asked, before any work starts."""
-    for name in ("episodes", "workers", "max_steps", "num_inference_steps"):
+    for name in ("episodes", "workers", "max_steps", "num_inference_steps", "n_action_steps"):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {value}")

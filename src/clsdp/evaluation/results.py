@@ -31,6 +31,11 @@ SCHEMA_V1 = "clsdp.eval/1"
 _SCHEMA_FAMILY = "clsdp.eval/"
 
 
+PROVENANCE = ("commit", "command", "dataset_fingerprint", "trained_config", "trained_task", "training_seed")
+"""What a results file must record to be a table cell: the code, the `clsdp eval` command, the demos, the
+recipe as it trained, the task it trained on and the training seed (`trained_config.stage2.seed`)."""
+
+
 class ResultsFileError(ValueError):
     """A results file that cannot be read, or that breaks the schema; the message names the file."""
 
@@ -96,6 +101,19 @@ class EvalResults:
     """The task whose demos the policies were trained on (their checkpoints' record); must be `task`
     (None: policies or results from before it was recorded)."""
     schema: str = field(default=SCHEMA)
+
+    def missing_provenance(self) -> tuple[str, ...]:
+        """The records of `PROVENANCE` this file lacks (docs/results/README.md: what makes a cell valid)."""
+        stage_seed = (self.trained_config or {}).get("stage2", {}).get("seed")
+        present = {
+            "commit": self.commit not in ("", "unknown"),
+            "command": isinstance(self.config.get("command"), str),
+            "dataset_fingerprint": self.dataset_fingerprint is not None,
+            "trained_config": self.trained_config is not None,
+            "trained_task": self.trained_task is not None,
+            "training_seed": isinstance(stage_seed, int) and not isinstance(stage_seed, bool),
+        }
+        return tuple(name for name in PROVENANCE if not present[name])
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)

@@ -92,6 +92,8 @@ class DeploySettings:
     num_inference_steps: int | None = None
     latent_from: LatentFrom = "sample"
     """Latent methods: z sampled from the prior (the method), its mean or zeros (analyses)."""
+    n_action_steps: int | None = None
+    """Actions executed of each predicted chunk before the next re-plan (None: the checkpoint's)."""
 
 
 class MethodSpec(ABC):

@@ -8,12 +8,14 @@ callers that are given a run folder only (`clsdp.api.load_team`).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from clsdp.config import to_dict
+from clsdp.config.dims import TaskDims
 from clsdp.constants import ACTION_DIM
 from clsdp.envs.registry import task_spec
 from clsdp.methods import DeploySettings, MethodSpec, get_method, method_of
@@ -46,8 +48,20 @@ def load_policies(run_root: Path, spec: MethodSpec, num_agents: int, settings: D
     for run_dir in policy_run_dirs(run_root, spec, num_agents):
         ckpt = latest_method_checkpoint(run_dir, spec.name)
         model = load_stage_model(ckpt, spec.policy_stage, num_agents, action_dim, use_ema)
-        policies.append(spec.make_policy(model, settings))
+        policy = spec.make_policy(model, settings)
+        if settings.n_action_steps is not None:
+            policy.dims = executing(policy.dims, settings.n_action_steps, ckpt)
+        policies.append(policy)
     return policies
+
+
+def executing(dims: TaskDims, n_action_steps: int, ckpt: Path) -> TaskDims:
+    """`dims` with another executed length; ValueError naming the checkpoint when its chunk is too short."""
+    longest = dims.horizon - dims.history + 1
+    if not 1 <= n_action_steps <= longest:
+        raise ValueError(f"--n-action-steps {n_action_steps}: {ckpt} predicts chunks of {dims.horizon} steps from "
+                         f"{dims.history} observations, so 1..{longest} of them can be executed")
+    return dataclasses.replace(dims, n_action_steps=n_action_steps)
 
 
 def training_only_parameters(run_root: Path, spec: MethodSpec, num_agents: int) -> int:

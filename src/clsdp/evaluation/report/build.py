@@ -1,8 +1,8 @@
 """Builds a `Report` (the model in `model.py`) from loaded results files and attention files.
 
 Groups the results by (task, method), refuses what does not belong in the tables (unregistered or
-diagnostic methods, demo seeds, mixed seed splits, latent analyses, duplicates, conflicting labels)
-with a `ReportError`, and computes Table II (also under RoboFactory's original checks), Table III,
+diagnostic methods, demo seeds, mixed seed splits, latent analyses, duplicates, conflicting labels,
+and, unless `allow_incomplete`, cells that lack a record of `results.PROVENANCE`) with a `ReportError`, and computes Table II (also under RoboFactory's original checks), Table III,
 the progress table and the paired section. Reads `clsdp analyze attention` JSON files; writes nothing.
 """
 
@@ -70,11 +70,21 @@ def _efficiency(row: MethodRow, by_task: dict[str, EvalResults], with_training_o
     return EfficiencyRow(row.method, row.label, with_training_only, groups)
 
 
-def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "success_once") -> Report:
-    """Group results by (task, method) and compute both tables; raises ReportError."""
+def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "success_once",
+                 allow_incomplete: bool = False) -> Report:
+    """Group results by (task, method) and compute both tables; raises ReportError.
+
+    `allow_incomplete`: take cells that lack part of their provenance and list them in the report
+    (files made before the rule), instead of refusing them."""
     if not loaded:
         raise ReportError("no results files (schema clsdp.eval/2) found")
     loaded = sorted(loaded, key=lambda item: item[0].as_posix())
+    incomplete = tuple((str(p), missing) for p, r in loaded if (missing := r.missing_provenance()))
+    if incomplete and not allow_incomplete:
+        listed = "; ".join(f"{p}: no {', '.join(missing)}" for p, missing in incomplete[:3])
+        more = f"; and {len(incomplete) - 3} more" if len(incomplete) > 3 else ""
+        raise ReportError(f"{len(incomplete)} results file(s) do not record what a table cell needs ({listed}{more}); "
+                          "evaluate them again with `clsdp eval`, or --allow-incomplete to list them in the report")
     by_method: dict[str, dict[str, tuple[str, EvalResults]]] = {}
     split_file, split_of = loaded[0]
     for path, results in loaded:
@@ -123,7 +133,7 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
                   if t in by_method[m]
                   and (found := tuple(handovers(by_method[m][t][1].episodes, TASK_SPECS[t].handover))))
     return Report(key, tuple((str(p), r) for p, r in loaded), tuple(table_ii), tuple(table_iii), tuple(original),
-                  progress, turns, paired=_paired(by_method, table_ii, key))
+                  progress, turns, paired=_paired(by_method, table_ii, key), incomplete=incomplete)
 
 
 def _paired(by_method: dict[str, dict[str, tuple[str, EvalResults]]], table_ii: Sequence[MethodRow],

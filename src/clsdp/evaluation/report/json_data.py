@@ -62,6 +62,8 @@ def report_dict(report: Report, command: str) -> dict:
                                              "median_first_step": c.median_first_step,
                                              "from_first_step": c.from_first_step} for c in conditions]}
                             for t, label, conditions in report.progress]
+    if report.incomplete:
+        data["incomplete_provenance"] = [{"file": f, "missing": list(missing)} for f, missing in report.incomplete]
     if report.handovers:
         data["handovers"] = [{"task": t, "method_label": label, "handovers": [asdict(h) for h in found]}
                              for t, label, found in report.handovers]

@@ -26,19 +26,23 @@ from clsdp.provenance import PROGRAM
 
 
 def report_command_line(results: Sequence[Path], out: Path, key: SuccessKey = "success_once",
-                        attention: Sequence[Path] = ()) -> str:
+                        attention: Sequence[Path] = (), allow_incomplete: bool = False) -> str:
     """The `clsdp report` command line a report records, every option spelled out, so the same report
     made by hand or by the benchmark quotes the same command."""
     return shlex.join([PROGRAM, "report", "--results", *map(str, results), "--out", str(out), "--key", key,
-                       *(["--attention", *map(str, attention)] if attention else [])])
+                       *(["--attention", *map(str, attention)] if attention else []),
+                       *(["--allow-incomplete"] if allow_incomplete else [])])
 
 
 def make_report(paths: Sequence[Path], out: Path, key: SuccessKey = "success_once",
-                command: str = "clsdp report", attention: Sequence[Path] = ()) -> Report:
+                command: str = "clsdp report", attention: Sequence[Path] = (),
+                allow_incomplete: bool = False) -> Report:
     """Load, build and write `<out>.md`, `<out>.json`, `<out>.png`; writes nothing on bad input.
 
-    `attention`: `clsdp analyze attention` files to add as a section (none: the section is left out)."""
-    report = dataclasses.replace(build_report(load_results_files(paths), key), attention=load_attention(attention))
+    `attention`: `clsdp analyze attention` files to add as a section (none: the section is left out).
+    `allow_incomplete`: see `build_report`."""
+    report = dataclasses.replace(build_report(load_results_files(paths), key, allow_incomplete),
+                                 attention=load_attention(attention))
     atomic_write_outputs(out, {".md": render_markdown(report, command),
                                ".json": json.dumps(report_dict(report, command), indent=2) + "\n",
                                ".png": render_plot(report)})
@@ -57,3 +61,6 @@ class ReportArgs:
     """Episode flag that counts as success."""
     attention: tuple[Path, ...] = ()
     """`clsdp analyze attention` JSON files to include (text-vs-image attention of the prior)."""
+    allow_incomplete: bool = False
+    """Take results files that lack part of a cell's provenance (made before docs/results/README.md's rule),
+    listed in the report, instead of refusing them."""

@@ -134,6 +134,17 @@ def _handovers(report: Report) -> list[str]:
     return lines
 
 
+def _incomplete(report: Report) -> list[str]:
+    lines = ["## Cells without full provenance", "",
+             f"{len(report.incomplete)} of {len(report.results)} results files lack records a table cell needs "
+             "(docs/results/README.md: the code's commit, the `clsdp eval` command, the dataset fingerprint, the "
+             "trained config, the trained task and the training seed); they were made before the rule and are "
+             "taken here only because the report was asked to (`--allow-incomplete`).", "",
+             "| file | missing |", "|---|---|"]
+    lines += [f"| `{path}` | {', '.join(missing)} |" for path, missing in report.incomplete]
+    return lines
+
+
 def _sources(report: Report) -> list[str]:
     lines = ["## Sources", "", "| file | task | method | episodes | split | preset | encoder | commit | checkpoint |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -187,6 +198,8 @@ def render_markdown(report: Report, command: str) -> str:
         parts.append(_handovers(report))
     if report.attention:
         parts.append(_attention(report.attention))
+    if report.incomplete:
+        parts.append(_incomplete(report))
     parts.append(_sources(report))
     return "\n\n".join("\n".join(p) for p in parts) + "\n"
 

@@ -138,3 +138,5 @@ class Report:
     """The contextualizer prior's text-vs-image attention (`clsdp analyze attention` files), when given."""
     paired: tuple[PairedCell, ...] = ()
     """REFERENCE_METHOD against each other method, per task where both have results on the same seeds."""
+    incomplete: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    """(file, the `results.PROVENANCE` records it lacks) of the cells taken with `allow_incomplete`."""
