@@ -6,7 +6,7 @@
 #   bash scripts/experiments/stack_replan.sh [TASK]          (default TwoRobotsStackCube)
 # SEEDS: the trainings (default 0 1 2 3), KS the executed lengths (default 2). Writes
 # docs/learning/state_only/TASK_<run>_exec<K>[_seed<s>]_state_dp.json and docs/learning/stack_replan/TASK.md
-# (every run beside its re-planning twin). Resumable. ~6 min an evaluation on 2 cores.
+# (every run beside its re-planning twin, and pooled over the trainings). Resumable. ~6 min an evaluation on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 CLSDP=${CLSDP:-.venv/bin/clsdp}
@@ -29,4 +29,5 @@ for seed in $SEEDS; do
     results+=("$file")
   done
 done
-$CLSDP report compare --results "${results[@]}" --out "$OUT/$TASK"
+arms=$(( 1 + $(wc -w <<< "$KS") ))
+$CLSDP report compare --results "${results[@]}" --out "$OUT/$TASK" --arms "$arms"

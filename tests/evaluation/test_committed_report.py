@@ -61,6 +61,7 @@ def test_committed_comparisons_are_reproduced(tmp_path, monkeypatch):
         results = [Path(a) for a in argv[argv.index("--results") + 1:argv.index("--out")]]
         assert Path(argv[argv.index("--out") + 1]) == path.with_suffix("")
         out = tmp_path / path.stem
-        make_comparison(results, out, command, common_seeds="--common-seeds" in argv)
+        arms = int(argv[argv.index("--arms") + 1]) if "--arms" in argv else None
+        make_comparison(results, out, command, common_seeds="--common-seeds" in argv, arms=arms)
         for suffix in (".md", ".json"):
             assert out.with_name(out.name + suffix).read_text() == path.with_suffix(suffix).read_text()

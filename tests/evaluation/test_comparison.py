@@ -149,3 +149,25 @@ def test_a_stacking_comparison_shows_its_handovers(tmp_path: Path) -> None:
     comparison_command(["--results", str(_results(tmp_path / "l1.json", {0})), str(_results(tmp_path / "l2.json", {1})),
                         "--out", str(lift)])
     assert "Hand-overs" not in lift.with_suffix(".md").read_text()  # not a turn-taking task
+
+
+def test_arms_pooled_over_trainings(tmp_path: Path) -> None:
+    """Two trainings of two arms, given training by training: summed discordant seeds, McNemar on the sums,
+    wins per training."""
+    base_0, lever_0 = _results(tmp_path / "b0.json", {0}), _results(tmp_path / "l0.json", {0, 1, 2, 3})
+    base_1, lever_1 = _results(tmp_path / "b1.json", {0, 1, 5}), _results(tmp_path / "l1.json", {1, 2})
+    out = tmp_path / "cmp"
+    comparison_command(["--results", *map(str, (base_0, lever_0, base_1, lever_1)), "--out", str(out), "--arms", "2"])
+    data = json.loads(out.with_suffix(".json").read_text())
+    assert [a["successes"] for a in data["pooled"]["arms"]] == [[1, 3], [4, 2]]
+    (pair,) = data["pooled"]["pairs"]
+    # training 0: only the lever solves 1, 2, 3; training 1: only the base 0 and 5, only the lever 2
+    assert (pair["only_first"], pair["only_second"], pair["first_wins"], pair["second_wins"]) == (2, 4, 1, 1)
+    assert pair["p_value"] == pytest.approx(44 / 64)  # two-sided exact binomial, 2 of 6 discordant
+    markdown = out.with_suffix(".md").read_text()
+    assert "| 2 | CLS-DP (ours) [l0] | 6/20 (30.0 %) | 4/10, 2/10 |" in markdown
+    assert "--arms 2" in markdown.splitlines()[2]
+    with pytest.raises(SystemExit):
+        comparison_command(["--results", *map(str, (base_0, lever_0, base_1)), "--out", str(tmp_path / "x"),
+                            "--arms", "2"])
+    assert not (tmp_path / "x.md").exists()

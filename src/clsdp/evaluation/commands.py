@@ -78,7 +78,8 @@ def comparison_command(argv: list[str]) -> None:
     """Results files of one task side by side, analyses included."""
     args = tyro.cli(ComparisonArgs, args=argv, prog="clsdp report compare")
     command = shlex.join([PROGRAM, "report", "compare", "--results", *map(str, args.results), "--out", str(args.out),
-                          *(["--common-seeds"] if args.common_seeds else [])])
+                          *(["--common-seeds"] if args.common_seeds else []),
+                          *(["--arms", str(args.arms)] if args.arms is not None else [])])
     with _report_errors("clsdp report compare"):
-        comparison = make_comparison(args.results, args.out, command, args.common_seeds)
+        comparison = make_comparison(args.results, args.out, command, args.common_seeds, args.arms)
     print(f"{comparison.task}: {len(comparison.rows)} runs -> {args.out}.md, {args.out}.json")

@@ -28,6 +28,7 @@ from pathlib import Path
 from clsdp.atomic import atomic_write_outputs
 from clsdp.envs.registry import task_spec
 from clsdp.evaluation.metrics import ConditionProgress, HandOver, condition_progress, handovers, paired_outcome
+from clsdp.evaluation.pooled import PooledArm, PooledPair, pool, pooled_lines
 from clsdp.evaluation.report import Cell, ReportError, success_cell
 from clsdp.evaluation.report.markdown import HANDOVER_COLUMNS, HANDOVER_EXPLAINED, handover_cells
 from clsdp.evaluation.results import EvalResults, load_results_files
@@ -80,6 +81,9 @@ class Comparison:
     task: str
     rows: tuple[Row, ...]
     pairs: tuple[Pair, ...]
+    pooled_arms: tuple[PooledArm, ...] = ()
+    """With `arms`: the files as trainings of that many arms, pooled (`clsdp.evaluation.pooled`)."""
+    pooled_pairs: tuple[PooledPair, ...] = ()
 
 
 def row_name(results: EvalResults) -> str:
@@ -117,9 +121,11 @@ def _pair(first: int, a: EvalResults, second: int, b: EvalResults) -> Pair:
     return Pair(first, second, outcome.only_first, outcome.only_second, outcome.both, outcome.p_value)
 
 
-def build_comparison(loaded: Sequence[tuple[Path, EvalResults]], common_seeds: bool = False) -> Comparison:
+def build_comparison(loaded: Sequence[tuple[Path, EvalResults]], common_seeds: bool = False,
+                     arms: int | None = None) -> Comparison:
     """Rows in file order; raises ReportError unless every file has the first one's task and seeds
-    (`common_seeds`: unless they share some seeds, which are then the only ones compared)."""
+    (`common_seeds`: unless they share some seeds, which are then the only ones compared). `arms`: also pool
+    the files as trainings of that many arms each (`clsdp.evaluation.pooled`)."""
     if len(loaded) < 2:
         raise ReportError(f"a comparison needs two or more results files, found {len(loaded)}")
     first_path, first = loaded[0]
@@ -140,8 +146,13 @@ def build_comparison(loaded: Sequence[tuple[Path, EvalResults]], common_seeds: b
     rows = tuple(_row(p, name, k, len(r.episodes))
                  for (p, r), k, name in zip(loaded, kept, _distinct_names(loaded), strict=True))
     numbered = list(enumerate(kept, 1))
-    return Comparison(first.task, rows,
-                      tuple(_pair(i, a, j, b) for (i, a), (j, b) in itertools.combinations(numbered, 2)))
+    pairs = tuple(_pair(i, a, j, b) for (i, a), (j, b) in itertools.combinations(numbered, 2))
+    if arms is None:
+        return Comparison(first.task, rows, pairs)
+    pooled_arms, pooled_pairs = pool([row.name for row in rows], [row.success.successes for row in rows],
+                                     rows[0].success.episodes,
+                                     {(p.first, p.second): (p.only_first, p.only_second) for p in pairs}, arms)
+    return Comparison(first.task, rows, pairs, pooled_arms, pooled_pairs)
 
 
 def _cell(c: Cell | None) -> str:
@@ -205,12 +216,18 @@ def render_markdown(comparison: Comparison, command: str) -> str:
               "| first | second | only first | only second | both | p |", "|---|---|---|---|---|---|"]
     for p in comparison.pairs:
         lines.append(f"| #{p.first} | #{p.second} | {p.only_first} | {p.only_second} | {p.both} | {p.p_value:.2g} |")
+    if comparison.pooled_arms:
+        lines += ["", *pooled_lines(comparison.pooled_arms, comparison.pooled_pairs)]
     return "\n".join(lines) + "\n"
 
 
 def comparison_dict(comparison: Comparison, command: str) -> dict:
-    return {"schema": SCHEMA, "command": command, "task": comparison.task,
+    data = {"schema": SCHEMA, "command": command, "task": comparison.task,
             "rows": [_row_dict(row) for row in comparison.rows], "pairs": [asdict(p) for p in comparison.pairs]}
+    if comparison.pooled_arms:
+        data["pooled"] = {"arms": [asdict(a) for a in comparison.pooled_arms],
+                          "pairs": [asdict(p) for p in comparison.pooled_pairs]}
+    return data
 
 
 def _row_dict(row: Row) -> dict:
@@ -221,10 +238,11 @@ def _row_dict(row: Row) -> dict:
     return data
 
 
-def make_comparison(paths: Sequence[Path], out: Path, command: str, common_seeds: bool = False) -> Comparison:
+def make_comparison(paths: Sequence[Path], out: Path, command: str, common_seeds: bool = False,
+                    arms: int | None = None) -> Comparison:
     """Load the files in the order given, compare, write `<out>.md` and `<out>.json`; nothing on bad input."""
     loaded = [item for path in paths for item in load_results_files([path])]
-    comparison = build_comparison(loaded, common_seeds)
+    comparison = build_comparison(loaded, common_seeds, arms)
     atomic_write_outputs(out, {".md": render_markdown(comparison, command),
                                ".json": json.dumps(comparison_dict(comparison, command), indent=2) + "\n"})
     return comparison
@@ -240,3 +258,6 @@ class ComparisonArgs:
     """Writes <out>.md and <out>.json."""
     common_seeds: bool = False
     """Compare on the seeds every file has (default: the files must have the same seeds)."""
+    arms: int | None = None
+    """The files are trainings of this many arms each, given training by training: add the arms pooled over
+    the trainings (summed discordant seeds, McNemar on the sums, wins per training)."""
