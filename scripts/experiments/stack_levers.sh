@@ -7,7 +7,8 @@
 # "base:4000:" is the paced expert's recipe unchanged). SEEDS are the training seeds (default 0; seed s > 0
 # runs as TAG_seed<s>). BASELINE (default pacing_after, the run of scripts/experiments/stack_pacing.sh; empty:
 # none) is set first beside the levers of each seed. Writes docs/learning/state_only/TASK_<tag>_* and
-# docs/learning/NAME/TASK.md (NAME default stack_levers). Resumable. ~8 min a lever and seed on 2 idle cores
+# docs/learning/NAME/TASK.md (NAME default stack_levers; with several seeds, the levers pooled over them:
+# `report compare --arms`). Resumable. ~8 min a lever and seed on 2 idle cores
 # (30 on a loaded machine).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -29,4 +30,6 @@ for seed in $SEEDS; do
     results+=(docs/learning/state_only/"$TASK"_"$tag"${suffix}_state_dp.json)
   done
 done
-.venv/bin/clsdp report compare --results "${results[@]}" --out "$OUT/$TASK"
+arms=$(wc -w <<< "$LEVERS"); [ -z "$BASELINE" ] || arms=$((arms + 1))  # files per training seed
+pooled=(); (( $(wc -w <<< "$SEEDS") > 1 && arms > 1 )) && pooled=(--arms "$arms")
+.venv/bin/clsdp report compare --results "${results[@]}" --out "$OUT/$TASK" "${pooled[@]}"
