@@ -32,4 +32,4 @@ for seed in $SEEDS; do
     bash scripts/experiments/state_only.sh "$TASK"
   results+=(docs/learning/state_only/"$TASK"_{base,cue}${suffix}_state_dp.json)
 done
-.venv/bin/clsdp report compare --results "${results[@]}" --out "$OUT/$TASK"
+.venv/bin/clsdp report compare --results "${results[@]}" --out "$OUT/$TASK" --arms 2

@@ -104,23 +104,13 @@ class MultiArmExecutor:
         line = np.linspace(start[:ARM_DOF], end, num=JOINT_LINE_POINTS)
         return np.asarray(planner.TOPP(line, step=dt)[1])
 
-    def move(self, targets: dict[int, sapien.Pose], phase: str, start_after: dict[int, int] | None = None,
-             grippers: dict[int, float] | None = None) -> None:
-        """Move the listed agents' TCPs to their targets simultaneously.
-
-        `start_after`: agents that hold their arm that many steps before following their path, while the
-        others already move; `grippers`: agents whose gripper command ramps towards the given one from the
-        phase's first step (e.g. one arm opens, then rises off its cube, while the next one sets off)."""
-        start_after, grippers = start_after or {}, grippers or {}
+    def move(self, targets: dict[int, sapien.Pose], phase: str) -> None:
+        """Move the listed agents' TCPs to their targets simultaneously."""
         paths = {i: self.plan(i, pose, phase) for i, pose in targets.items()}
-        starts = {i: start_after.get(i, 0) for i in paths}
-        length = max((starts[i] + len(p) for i, p in paths.items()), default=0)
+        length = max((len(p) for p in paths.values()), default=0)
         for t in range(length):
-            for i, target in grippers.items():
-                self._ramp_gripper(i, target)
             for i, path in paths.items():
-                if t >= starts[i]:
-                    self.arm_targets[i] = path[min(t - starts[i], len(path) - 1)]
+                self.arm_targets[i] = path[min(t, len(path) - 1)]
             self.step()
         self.phase_steps.append((phase, length))
 
@@ -128,13 +118,10 @@ class MultiArmExecutor:
         """Ramp the listed agents' gripper commands towards their targets over `steps` steps."""
         for _ in range(steps):
             for i, target in commands.items():
-                self._ramp_gripper(i, target)
+                delta = np.clip(target - self.gripper[i], -GRIPPER_RAMP, GRIPPER_RAMP)
+                self.gripper[i] = float(np.round(self.gripper[i] + delta, 6))
             self.step()
         self.phase_steps.append(("close" if min(commands.values()) < 0 else "open", steps))
-
-    def _ramp_gripper(self, agent_index: int, target: float) -> None:
-        delta = np.clip(target - self.gripper[agent_index], -GRIPPER_RAMP, GRIPPER_RAMP)
-        self.gripper[agent_index] = float(np.round(self.gripper[agent_index] + delta, 6))
 
     def hold(self, steps: int) -> None:
         for _ in range(steps):

@@ -1,10 +1,9 @@
 """Two/ThreeRobotsStackCube: all arms pick their cubes at once, then stack them in turn.
 
 Agent 0 lifts its cube straight up and sets it on the goal; agent i > 0 sets cube i on cube i-1.
-While one arm carries and lowers, the others wait lifted and pulled back towards their own base.
-The next arm sets off the moment the cube below is down on its support (a cue every agent can see),
-to a staging point part of the way to the tower, while the placing arm opens and rises off its cube;
-then it carries its cube over the tower while the previous arm retreats up and back. The grippers close and open
+While one arm places, the others wait lifted and pulled back towards their own base. Each arm
+retreats up and back after releasing while the next one carries its cube over the tower (the
+retreat is shorter than the carry, so the arms never meet over it). The grippers close and open
 in `GRIPPER_STEPS` steps, the pacing of RoboFactory's planner (docs/tasks.md).
 """
 
@@ -31,11 +30,6 @@ GRIPPER_STEPS = 10
 """Control steps of a gripper ramp (the executor's default is 20)."""
 RETREAT = 0.15
 """How far an arm withdraws towards its base after releasing."""
-STAGING = 0.4
-"""The fraction of the way from its waiting point to the tower at which the next arm waits while the
-placing arm opens and rises."""
-HEAD_START = 15
-"""Control steps the previous arm retreats before the next one leaves its staging point."""
 
 
 def _towards_base(ex: MultiArmExecutor, agent: int, point: np.ndarray, distance: float) -> np.ndarray:
@@ -79,14 +73,10 @@ def solve(ex: MultiArmExecutor) -> None:
             below = env.cubes[i - 1].pose.p[0].cpu().numpy()
             support_xy, support_top = below[:2], below[2] + CUBE_HALF_SIZE
         place_z = support_top + CUBE_HALF_SIZE + PLACE_CLEARANCE
-        ex.move({**retreating, i: _at(lifted[i], [*support_xy, CARRY_HEIGHT])}, f"carry cube {i}",
-                start_after={i: HEAD_START} if retreating else None)
+        ex.move({**retreating, i: _at(lifted[i], [*support_xy, CARRY_HEIGHT])}, f"carry cube {i}")
         ex.move({i: _at(lifted[i], [*support_xy, place_z])}, f"lower cube {i}")
-        releasing = {i: _at(lifted[i], [*support_xy, place_z + 0.06])}
-        if i + 1 < env.num_agents:
-            waiting = lifted[i + 1].p
-            releasing[i + 1] = _at(lifted[i + 1], [*(waiting[:2] + STAGING * (support_xy - waiting[:2])), CARRY_HEIGHT])
-        ex.move(releasing, f"release cube {i}", start_after={i: GRIPPER_STEPS}, grippers={i: OPEN})
+        ex.set_gripper({i: OPEN}, steps=GRIPPER_STEPS)
+        ex.move({i: _at(lifted[i], [*support_xy, place_z + 0.06])}, f"release cube {i}")
         retreat = _towards_base(ex, i, np.array([*support_xy, CARRY_HEIGHT]), RETREAT)
         retreating = {i: _at(lifted[i], retreat)}
     ex.move(retreating, f"retreat {env.num_agents - 1}")
