@@ -15,7 +15,6 @@ from clsdp.evaluation.comparison import SCHEMA, make_comparison
 from clsdp.evaluation.report import REPORT_SCHEMA, ReportArgs, make_report
 
 ROOT = Path(__file__).resolve().parents[2]
-RESULTS = Path("docs/results/quickstart")
 REPORT = Path("docs/results/quickstart_report")
 
 
