@@ -1,4 +1,4 @@
-"""The stacking expert: it succeeds, the next arm carries its cube while the previous one retreats, and the
+"""The stacking expert: it succeeds, the next arm sets off with its cube as the previous one retreats, and the
 phase conditions (grasped, lifted, placed) hold in order."""
 
 from __future__ import annotations
@@ -13,15 +13,8 @@ from clsdp.experts.executor import MultiArmExecutor
 from clsdp.experts.solutions import stack_cubes
 
 
-@pytest.mark.parametrize(("task", "most_steps"), [("TwoRobotsStackCube", 360), ("ThreeRobotsStackCube", 480)])
+@pytest.mark.parametrize(("task", "most_steps"), [("TwoRobotsStackCube", 330), ("ThreeRobotsStackCube", 430)])
 def test_the_stacking_expert_succeeds_and_overlaps_carry_with_retreat(task, most_steps, monkeypatch):
-    moved: list[tuple[str, tuple[int, ...]]] = []
-    move = executor_module.MultiArmExecutor.move
-
-    def recording_move(self, targets, phase):
-        moved.append((phase, tuple(sorted(targets))))
-        move(self, targets, phase)
-
     held: dict[str, int] = {}  # condition -> first step it held
     step = executor_module.MultiArmExecutor.step
 
@@ -31,7 +24,6 @@ def test_the_stacking_expert_succeeds_and_overlaps_carry_with_retreat(task, most
             if name != "success" and value.dtype == torch.bool and bool(value[0]):
                 held.setdefault(name, self.steps)
 
-    monkeypatch.setattr(executor_module.MultiArmExecutor, "move", recording_move)
     monkeypatch.setattr(executor_module.MultiArmExecutor, "step", recording_step)
     env = make_env(task, obs_mode="state")
     try:
@@ -41,11 +33,12 @@ def test_the_stacking_expert_succeeds_and_overlaps_carry_with_retreat(task, most
     finally:
         env.close()
     assert executor.success
-    # Below the expert before the pacing change (402 and 571 steps on average, docs/tasks.md).
+    # Below the lockstep paced expert (324 steps on average on TwoRobotsStackCube, docs/tasks.md).
     assert executor.steps <= most_steps
     agents = env.unwrapped.num_agents
-    for i in range(1, agents):
-        assert (f"carry cube {i}", (i - 1, i)) in moved
+    phases = [phase for phase, _ in executor.phase_steps]
+    for i in range(1, agents):  # planned in the same control step: arm i sets off as arm i - 1 retreats
+        assert phases.index(f"carry cube {i}") == phases.index(f"retreat {i - 1}") + 1
     assert ("close", stack_cubes.GRIPPER_STEPS) in executor.phase_steps
     # The phase conditions the progress table reads come in their order, cube after cube.
     cubes = ["cubeA", "cubeB", "cubeC"][:agents]

@@ -1,18 +1,22 @@
-"""Two/ThreeRobotsStackCube: all arms pick their cubes at once, then stack them in turn.
+"""Two/ThreeRobotsStackCube: every arm picks its cube at its own pace, then they stack in turn.
 
-Agent 0 lifts its cube straight up and sets it on the goal; agent i > 0 sets cube i on cube i-1.
-While one arm places, the others wait lifted and pulled back towards their own base. Each arm
-retreats up and back after releasing while the next one carries its cube over the tower (the
-retreat is shorter than the carry, so the arms never meet over it). The grippers close and open
-in `GRIPPER_STEPS` steps, the pacing of RoboFactory's planner (docs/tasks.md).
+Each arm runs its own script (`clsdp.experts.concurrent`): pre-grasp, grasp, close, lift. Agent 0
+lifts its cube straight up and carries it to the goal at once; agent i > 0 lifts its cube pulled
+back towards its own base and waits there until agent i - 1 has released its cube and risen, then
+carries cube i over the tower while agent i - 1 retreats (the retreat is shorter than the carry, so
+the arms never meet over it). No arm waits for another except at that hand-over. The grippers
+close and open in `GRIPPER_STEPS` steps, the pacing of RoboFactory's planner (docs/tasks.md).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import sapien
 
 from clsdp.envs.objects import CUBE_HALF_SIZE
+from clsdp.experts.concurrent import Grip, Move, Signal, Step, WaitFor, run_concurrently
 from clsdp.experts.executor import CLOSED, OPEN, MultiArmExecutor
 from clsdp.experts.poses import closest_closing_axis, grasp_pose, shifted
 
@@ -52,32 +56,48 @@ def _at(pose: sapien.Pose, xyz) -> sapien.Pose:
     return sapien.Pose(p=np.asarray(xyz, dtype=np.float64), q=pose.q)
 
 
-def solve(ex: MultiArmExecutor) -> None:
+def _placement(ex: MultiArmExecutor, agent: int) -> tuple[np.ndarray, float]:
+    """Where agent's cube goes: the support's xy and the TCP height that releases it just above."""
     env = ex.env.unwrapped
-    agents = range(env.num_agents)
-    grasps = {i: _cube_grasp(ex, i) for i in agents}
-    ex.move({i: shifted(g, dz=PRE_GRASP_HEIGHT) for i, g in grasps.items()}, "pre-grasp")
-    ex.move(grasps, "grasp")
-    ex.set_gripper({i: CLOSED for i in agents}, steps=GRIPPER_STEPS)
-    lifted = {}
-    for i, g in grasps.items():
-        back = g.p if i == 0 else _towards_base(ex, i, g.p, PULL_BACK)
-        lifted[i] = _at(g, [back[0], back[1], CARRY_HEIGHT])
-    ex.move(lifted, "lift")
-    retreating: dict[int, sapien.Pose] = {}
-    for i in agents:
-        if i == 0:
-            support_xy = env.goal.pose.p[0, :2].cpu().numpy() + np.array([TOWER_SHIFT_X, 0.0])
-            support_top = 0.0
-        else:
-            below = env.cubes[i - 1].pose.p[0].cpu().numpy()
-            support_xy, support_top = below[:2], below[2] + CUBE_HALF_SIZE
-        place_z = support_top + CUBE_HALF_SIZE + PLACE_CLEARANCE
-        ex.move({**retreating, i: _at(lifted[i], [*support_xy, CARRY_HEIGHT])}, f"carry cube {i}")
-        ex.move({i: _at(lifted[i], [*support_xy, place_z])}, f"lower cube {i}")
-        ex.set_gripper({i: OPEN}, steps=GRIPPER_STEPS)
-        ex.move({i: _at(lifted[i], [*support_xy, place_z + 0.06])}, f"release cube {i}")
-        retreat = _towards_base(ex, i, np.array([*support_xy, CARRY_HEIGHT]), RETREAT)
-        retreating = {i: _at(lifted[i], retreat)}
-    ex.move(retreating, f"retreat {env.num_agents - 1}")
+    if agent == 0:
+        support_xy = env.goal.pose.p[0, :2].cpu().numpy() + np.array([TOWER_SHIFT_X, 0.0])
+        support_top = 0.0
+    else:
+        below = env.cubes[agent - 1].pose.p[0].cpu().numpy()
+        support_xy, support_top = below[:2], below[2] + CUBE_HALF_SIZE
+    return support_xy, support_top + CUBE_HALF_SIZE + PLACE_CLEARANCE
+
+
+def _script(ex: MultiArmExecutor, agent: int) -> list[Step]:
+    grasp = _cube_grasp(ex, agent)
+    back = grasp.p if agent == 0 else _towards_base(ex, agent, grasp.p, PULL_BACK)
+    lifted = _at(grasp, [back[0], back[1], CARRY_HEIGHT])
+    placement = functools.cache(lambda: _placement(ex, agent))  # read once, when the carry starts
+
+    def over_support(dz: float = 0.0, height: float | None = None) -> sapien.Pose:
+        xy, place_z = placement()
+        return _at(lifted, [*xy, (place_z if height is None else height) + dz])
+
+    def retreat() -> sapien.Pose:
+        xy, _ = placement()
+        return _at(lifted, _towards_base(ex, agent, np.array([*xy, CARRY_HEIGHT]), RETREAT))
+
+    wait = [WaitFor(f"released cube {agent - 1}")] if agent > 0 else []
+    return [
+        Move(shifted(grasp, dz=PRE_GRASP_HEIGHT), "pre-grasp"),
+        Move(grasp, "grasp"),
+        Grip(CLOSED, GRIPPER_STEPS),
+        Move(lifted, "lift"),
+        *wait,
+        Move(lambda: over_support(height=CARRY_HEIGHT), f"carry cube {agent}"),
+        Move(over_support, f"lower cube {agent}"),
+        Grip(OPEN, GRIPPER_STEPS),
+        Move(lambda: over_support(dz=0.06), f"release cube {agent}"),
+        Signal(f"released cube {agent}"),
+        Move(retreat, f"retreat {agent}"),
+    ]
+
+
+def solve(ex: MultiArmExecutor) -> None:
+    run_concurrently(ex, {i: _script(ex, i) for i in range(ex.env.unwrapped.num_agents)})
     ex.hold(5)
