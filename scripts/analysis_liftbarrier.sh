@@ -15,7 +15,8 @@ for agent in 0 1; do
   $CLSDP analyze attribution --task LiftBarrier --checkpoint "${RUNS[@]}" --method "${METHODS[@]}" \
     --steps 0 30 60 90 --agent "$agent" "${CAM[@]}" --out "docs/analysis/attribution_LiftBarrier_agent$agent"
 done
-$CLSDP analyze attention --task LiftBarrier --checkpoint "$OUT/clsdp" "${CAM[@]}" --seeds 20 --instructions 20 \
+# The attention reads the committed export of $OUT/clsdp (pretrained/README.md), so it reruns without training.
+$CLSDP analyze attention --task LiftBarrier --checkpoint pretrained/LiftBarrier_clsdp "${CAM[@]}" --seeds 20 --instructions 20 \
   --out docs/analysis/attention_LiftBarrier
 $CLSDP report --results docs/results/liftbarrier_cpu --out docs/results/liftbarrier_cpu_report \
   --attention docs/analysis/attention_LiftBarrier/attention.json --allow-incomplete

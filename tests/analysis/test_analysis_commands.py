@@ -44,10 +44,17 @@ def test_attention_masses_split_between_text_and_image(run_root: Path, tmp_path:
     main(["analyze", "attention", "--task", "LiftBarrier", "--checkpoint", str(run_root), "--seeds", "2",
           "--instructions", "3", *CAMERA, "--out", str(out)])
     result = json.loads((out / "attention.json").read_text())
-    assert result["schema"] == "clsdp.attention/1" and len(result["agents"]) == 2
+    assert result["schema"] == "clsdp.attention/2" and len(result["agents"]) == 2
+    assert set(result["readings"]) == {"delta", "delta_per_token"}
     for agent in result["agents"]:
         assert agent["text_mass"] + agent["image_mass"] == pytest.approx(1.0, abs=1e-5)
         assert agent["delta"] == pytest.approx(agent["text_mass"] - agent["image_mass"])
+        # per token: the masses over each pair's token counts (the image's is fixed, the text's varies by phrasing)
+        assert agent["image_weight_per_token"] == pytest.approx(agent["image_mass"] / agent["image_tokens"])
+        assert 0 < agent["text_weight_per_token"] < agent["text_mass"]
+        assert agent["delta_per_token"] == pytest.approx(agent["text_weight_per_token"] - agent["image_weight_per_token"])
+        heads = len(agent["text_mass_per_layer_and_head"][0])
+        assert heads > 1 and sum(agent["text_mass_per_layer_and_head"][0]) / heads == pytest.approx(agent["text_mass"])
     assert (out / "attention.png").read_bytes().startswith(b"\x89PNG")
 
 
@@ -85,3 +92,6 @@ def test_attention_masses_average_over_frames_and_phrasings(tiny_cfg: Experiment
     assert text.shape == image.shape == (tiny_cfg.contextualizer.fusion_layers,)
     assert ((text + image) == pytest.approx(1.0, abs=1e-5)) and (text > 0).all() and (image > 0).all()
     assert masses.image_tokens == 4 and 0 < masses.text_tokens <= 16  # 2x2 cells; real tokens of 16 slots
+    heads = tiny_cfg.contextualizer.n_heads
+    assert masses.text_per_head.shape == masses.text_per_token.shape == (tiny_cfg.contextualizer.fusion_layers, heads)
+    assert masses.image_per_token == pytest.approx((1 - masses.text_per_head) / 4)

@@ -356,15 +356,15 @@ def test_report_has_the_original_check_and_progress(results_dir: Path, tmp_path:
 
 def test_attention_results_add_their_section_only_when_given(results_dir: Path, tmp_path: Path) -> None:
     attention = tmp_path / "attention.json"
-    attention.write_text(json.dumps({"schema": "clsdp.attention/1", "task": "LiftBarrier", "method_label": "CLS-DP (ours)",
-                                     "seeds": 2, "instructions": 3, "delta": 0.2, "agents": [
+    attention.write_text(json.dumps({"schema": "clsdp.attention/2", "task": "LiftBarrier", "method_label": "CLS-DP (ours)",
+                                     "seeds": 2, "instructions": 3, "delta": 0.2, "delta_per_token": 0.01, "agents": [
                                          {"text_mass": 0.6, "image_mass": 0.4}, {"text_mass": 0.6, "image_mass": 0.4}]}))
     plain, with_attention = tmp_path / "plain", tmp_path / "with"
     run(["--results", str(results_dir), "--out", str(plain)])
     run(["--results", str(results_dir), "--out", str(with_attention), "--attention", str(attention)])
     assert "## Text vs image attention" not in plain.with_suffix(".md").read_text()
     text = with_attention.with_suffix(".md").read_text()
-    assert "| LiftBarrier | CLS-DP (ours) | 0.600 | 0.400 | +0.200 | 2 x 3 |" in text and "--attention" in text
+    assert "| LiftBarrier | CLS-DP (ours) | 0.600 | 0.400 | +0.200 | +0.0100 | 2 x 3 |" in text and "--attention" in text
     assert json.loads(with_attention.with_suffix(".json").read_text())["attention"][0]["delta"] == 0.2
     attention.write_text("{}")
     with pytest.raises(SystemExit):

@@ -41,12 +41,15 @@ def test_module_shapes_and_attention_maps(tiny_cfg: ExperimentConfig) -> None:
     mu, logsig, attention = model.prior(batch[OBS_IMAGE][:, -1], list(batch["instruction"]), return_attention=True)
     assert mu.shape == logsig.shape == (4, 8)
     slots = tiny_cfg.contextualizer.prior_encoders.max_text_tokens
-    (weights,) = attention.maps  # the fused query over the text slots + 2x2 cells of a 32 px image
-    assert weights.shape == (4, slots + 4) and attention.num_text == slots
-    assert torch.allclose(weights.sum(-1), torch.ones(4), atol=1e-5)
-    assert torch.all(weights[:, :slots][~attention.text_valid] == 0)  # padded text slots get no weight
+    (weights,) = attention.maps  # each head's fused query over the text slots + 2x2 cells of a 32 px image
+    heads = tiny_cfg.contextualizer.n_heads
+    assert weights.shape == (4, heads, slots + 4) and attention.num_text == slots
+    assert torch.allclose(weights.sum(-1), torch.ones(4, heads), atol=1e-5)
+    assert torch.all(weights[:, :, :slots].transpose(1, 2)[~attention.text_valid] == 0)  # padded slots: no weight
     text, image = attention.masses()
     assert text.shape == image.shape == (1, 4) and torch.allclose(text + image, torch.ones(1, 4), atol=1e-5)
+    head_text, _ = attention.head_masses()
+    assert head_text.shape == (1, 4, heads) and torch.allclose(head_text.mean(-1), text)
     assert torch.all(text > 0) and torch.all(image > 0)  # the query attends over both modalities
     future = batch[PRIV_FUTURE_STATES]
     mu_e, ls_e = model.kinematics_encoder(future, torch.zeros(4, 8, dtype=torch.bool))

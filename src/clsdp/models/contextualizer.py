@@ -83,10 +83,10 @@ class FusionLayer(nn.Module):
         self.ff = nn.Sequential(nn.Linear(d, 4 * d), nn.GELU(), nn.Dropout(dropout), nn.Linear(4 * d, d))
 
     def forward(self, x: torch.Tensor, pad: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """x (B, S, d), pad (B, S) True = padding, mask (S, S) True = not attended -> x (B, S, d), attn (B, S, S)."""
+        """x (B, S, d), pad (B, S) True = padding, mask (S, S) True = not attended -> x (B, S, d), attn (B, heads, S, S)."""
         h = self.norm_attn(x)
         attended, attn = self.attn(h, h, h, key_padding_mask=pad, attn_mask=mask, need_weights=True,
-                                   average_attn_weights=True)
+                                   average_attn_weights=False)
         x = x + attended
         return x + self.ff(self.norm_ff(x)), attn
 
@@ -109,7 +109,7 @@ class JointFusion(nn.Module):
     def forward(self, text: torch.Tensor, text_valid: torch.Tensor, image: torch.Tensor
                 ) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """text (B, T, d), text_valid (B, T), image (B, P, d) -> summary (B, d), query attention per layer
-        (B, T + P): weights on [text tokens; image tokens], padded text tokens 0."""
+        (B, heads, T + P): each head's weights on [text tokens; image tokens], padded text tokens 0."""
         b, t, p = text.shape[0], text.shape[1], image.shape[1]
         x = torch.cat([self.query.expand(b, -1, -1), text + self.modality[0], image + self.modality[1]], dim=1)
         pad = torch.cat([text_valid.new_zeros(b, 1), ~text_valid, text_valid.new_zeros(b, p)], dim=1)  # (B, S)
@@ -118,7 +118,7 @@ class JointFusion(nn.Module):
         maps = []
         for layer in self.layers:
             x, attn = layer(x, pad, mask)
-            maps.append(attn[:, 0, 1:])  # (B, T + P)
+            maps.append(attn[:, :, 0, 1:])  # (B, heads, T + P)
         return x[:, 0], maps
 
 
@@ -156,7 +156,7 @@ class PriorAttention:
     """The fused query's attention in every fusion layer over [text tokens; image tokens]."""
 
     maps: tuple[torch.Tensor, ...]
-    """Per layer (B, T + P); each row sums to 1."""
+    """Per layer (B, heads, T + P); each head's row sums to 1."""
     text_valid: torch.Tensor
     """(B, T) True where a text token is real (padded slots get weight 0)."""
 
@@ -165,10 +165,15 @@ class PriorAttention:
         """T: text token slots."""
         return self.text_valid.shape[1]
 
-    def masses(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """(text mass, image mass), each (L, B): the weight on each modality per layer; they sum to 1."""
-        stacked = torch.stack(self.maps)  # (L, B, T + P)
+    def head_masses(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(text mass, image mass), each (L, B, heads): each head's weight on each modality; they sum to 1."""
+        stacked = torch.stack(self.maps)  # (L, B, heads, T + P)
         return stacked[..., : self.num_text].sum(-1), stacked[..., self.num_text :].sum(-1)
+
+    def masses(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(text mass, image mass), each (L, B): the heads' mean weight on each modality per layer."""
+        text, image = self.head_masses()
+        return text.mean(-1), image.mean(-1)
 
 
 class KinematicsEncoder(nn.Module):

@@ -36,7 +36,7 @@ from clsdp.evaluation.report.model import (
 from clsdp.evaluation.results import EvalResults
 from clsdp.methods import METHODS
 
-ATTENTION_SCHEMA = "clsdp.attention/1"
+ATTENTION_SCHEMA = "clsdp.attention/2"
 
 
 def load_attention(paths: Sequence[Path]) -> tuple[AttentionRow, ...]:
@@ -50,7 +50,8 @@ def load_attention(paths: Sequence[Path]) -> tuple[AttentionRow, ...]:
             agents = data["agents"]
             rows.append(AttentionRow(str(path), data["task"], data["method_label"],
                                      fmean(a["text_mass"] for a in agents), fmean(a["image_mass"] for a in agents),
-                                     float(data["delta"]), int(data["seeds"]), int(data["instructions"])))
+                                     float(data["delta"]), float(data["delta_per_token"]), int(data["seeds"]),
+                                     int(data["instructions"])))
         except (OSError, ValueError, KeyError, TypeError) as error:
             raise ReportError(f"{path}: not an attention result ({error})") from None
     return tuple(rows)

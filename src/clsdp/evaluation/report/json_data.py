@@ -48,7 +48,7 @@ def report_dict(report: Report, command: str) -> dict:
     if report.attention:
         data["attention"] = [{"file": r.file, "task": r.task, "method_label": r.method_label,
                               "text_mass": _r(r.text_mass), "image_mass": _r(r.image_mass), "delta": _r(r.delta),
-                              "seeds": r.seeds, "instructions": r.instructions} for r in report.attention]
+                              "delta_per_token": _r(r.delta_per_token), "seeds": r.seeds, "instructions": r.instructions} for r in report.attention]
     if report.paired:
         data["paired"] = [{"task": c.task, "reference": REFERENCE_METHOD, "method_label": c.label,
                            "reference_percent": _r(c.reference.percent), "method_percent": _r(c.other.percent),

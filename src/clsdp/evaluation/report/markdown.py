@@ -208,11 +208,12 @@ def _attention(rows: Sequence[AttentionRow]) -> list[str]:
     lines = ["## Text vs image attention of the contextualizer prior",
              "",
              "Mass of the prior's fused query on the instruction's tokens and on the image's tokens (they sum to 1), "
-             "averaged over agents, fusion layers, evaluation-seed frames and held-out phrasings; Δ = text - image "
-             "(`clsdp analyze attention`).",
+             "averaged over agents, fusion layers, heads, evaluation-seed frames at reset and held-out phrasings "
+             "(`clsdp analyze attention`). Two readings of Δ = text - image: per modality (the masses), and per "
+             "token (the mean weight of one instruction token minus that of one image token).",
              "",
-             "| task | method | text | image | Δ | frames x phrasings | file |",
-             "|---|---|---|---|---|---|---|"]
+             "| task | method | text | image | Δ per modality | Δ per token | frames x phrasings | file |",
+             "|---|---|---|---|---|---|---|---|"]
     lines += [f"| {r.task} | {r.method_label} | {r.text_mass:.3f} | {r.image_mass:.3f} | {r.delta:+.3f} | "
-              f"{r.seeds} x {r.instructions} | `{r.file}` |" for r in rows]
+              f"{r.delta_per_token:+.4f} | {r.seeds} x {r.instructions} | `{r.file}` |" for r in rows]
     return lines

@@ -115,6 +115,9 @@ class AttentionRow:
     text_mass: float
     image_mass: float
     delta: float
+    """Per modality: text mass - image mass."""
+    delta_per_token: float
+    """Per token: mean weight of one instruction token - mean weight of one image token."""
     seeds: int
     instructions: int
 
