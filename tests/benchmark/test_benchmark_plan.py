@@ -494,3 +494,46 @@ def test_a_benchmark_config_refuses_the_demo_seed_split(tmp_path: Path) -> None:
     path.write_text(json.dumps({**data, "seed_split": "demo"}))
     with pytest.raises(BenchmarkConfigError, match="seed_split: 'demo' is not 'eval' or 'val'"):
         load_config(str(path))
+
+
+def _tuned_smoke(tmp_path: Path, tuning: list[dict], trial_change: dict | None = None) -> Path:
+    """The smoke config with `tuning` on its task and one validation-seed trial file, `trial.json`."""
+    good = json.loads((REPO / "benchmarks" / "smoke.json").read_text())
+    trial = tmp_path / "trial.json"
+    trial.write_text(json.dumps({**good, "name": "trial", "seed_split": "val", **(trial_change or {})}))
+    path = tmp_path / "tuned.json"
+    path.write_text(json.dumps({**good, "tasks": [{**good["tasks"][0], "tuning": tuning}]}))
+    return path
+
+
+def test_a_tuned_override_reaches_only_its_methods_training(tmp_path: Path) -> None:
+    override = "contextualizer.prior_random_shift=4"
+    path = _tuned_smoke(tmp_path, [{"method": "clsdp", "trials": [str(tmp_path / "trial.json")], "overrides": [override]},
+                                   {"method": "dp", "trials": [str(tmp_path / "trial.json")]}])
+    config = load_config(str(path))
+    assert config.tasks[0].method_overrides("clsdp") == (override,) and config.tasks[0].method_overrides("dp") == ()
+    plan = make_plan(config, BenchmarkPaths.of(config, tmp_path / "root"))
+    argv = {step.id: step_jobs(step, plan.status[step.id], config, plan.paths)[0].argv for step in plan.steps
+            if step.id in ("LiftBarrier/clsdp/contextualizer", "LiftBarrier/dp/action-expert")}
+    assert argv["LiftBarrier/clsdp/contextualizer"][-2:] == ("--override", override)
+    assert "--override" not in argv["LiftBarrier/dp/action-expert"]
+
+
+def test_a_tuning_record_refuses_unequal_budgets_and_trials_off_the_validation_seeds(tmp_path: Path) -> None:
+    trial = str(tmp_path / "trial.json")
+    cases = {
+        "unequal": ([{"method": "clsdp", "trials": [trial, trial]}, {"method": "dp", "trials": [trial]}], None,
+                    r"tasks\[0\]\.tuning: unequal tuning budgets \(trials: clsdp 2, dp 1\)"),
+        "missing method": ([{"method": "clsdp", "trials": [trial]}], None, r"unequal tuning budgets \(trials: clsdp 1, dp 0\)"),
+        "foreign method": ([{"method": "wo_cls", "trials": [trial]}], None,
+                           r"tuning\[0\]\.method: 'wo_cls' is not a method of this benchmark"),
+        "evaluation seeds": ([{"method": "clsdp", "trials": [trial]}, {"method": "dp", "trials": [trial]}],
+                             {"seed_split": "eval"}, r"tuning\[0\]\.trials\[0\]: .* is evaluated on the 'eval' seeds"),
+        "untrained method": ([{"method": "clsdp", "trials": [trial]}, {"method": "dp", "trials": [trial]}],
+                             {"methods": ["dp"]}, r"tuning\[0\]\.trials\[0\]: .* does not train 'clsdp'"),
+        "bad override": ([{"method": "clsdp", "trials": [trial], "overrides": ["stage2.steps=3"]},
+                          {"method": "dp", "trials": [trial]}], None, r"tuning\[0\]\.overrides\[0\]: 'stage2\.steps=3'"),
+    }
+    for tuning, trial_change, match in cases.values():
+        path = _tuned_smoke(tmp_path, tuning, trial_change)
+        _one_line_error(["--config", str(path), "--plan"], match)

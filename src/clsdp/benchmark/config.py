@@ -20,6 +20,14 @@ a reviewed, committed file rather than a command line:
       ]
     }
 
+A task may record how each method's recipe was chosen (`"tuning"`, issue 49): per method, the
+validation-seed trials (other benchmark configs, `"seed_split": "val"`, on the same task) and the
+preset fields they chose for that method alone. Every method of the benchmark then gets the same
+number of trials on that task, or the config is refused:
+
+        "tuning": [{"method": "clsdp", "trials": ["variants/PlaceFood_latent_unshifted"],
+                    "overrides": ["action_expert.latent_image_shift=0"]}, ...]
+
 `"methods": "all"` is every registered method that is not a diagnostic (`MethodSpec.diagnostic`),
 so a baseline registered later joins the benchmark. `stage1` / `stage2` name the `TrainConfig` a
 stage trains with (`MethodSpec.train_field`): a one-stage method uses `stage2` only. Fields left
@@ -67,6 +75,19 @@ class StageRecipe:
 
 
 @dataclass(frozen=True)
+class MethodTuning:
+    """How one method's recipe for one task was chosen: its validation-seed trials and their choice."""
+
+    method: str
+    trials: tuple[str, ...]
+    """Benchmark configs (committed names, e.g. `variants/<name>`, or .json paths) evaluated on the
+    validation seeds, each training this method on this task once with one candidate recipe."""
+    overrides: tuple[str, ...] = ()
+    """The chosen preset fields, for this method only (after the task's `overrides`)."""
+    note: str = ""
+
+
+@dataclass(frozen=True)
 class TaskRecipe:
     """Everything about one task's cells that is the same for every method."""
 
@@ -91,6 +112,13 @@ class TaskRecipe:
     """Preset fields changed for every method of the task, as `clsdp train --override` dotted paths
     (e.g. `contextualizer.prior_random_shift=4`; a method that does not read a field is unchanged).
     Image size and training steps have their own fields and are refused here."""
+    tuning: tuple[MethodTuning, ...] = ()
+    """Per method, the trials that chose its recipe; when given, one entry per method of the benchmark,
+    each with as many trials as the others."""
+
+    def method_overrides(self, method: str) -> tuple[str, ...]:
+        """The overrides the tuning chose for `method` alone (none without a tuning entry)."""
+        return next((t.overrides for t in self.tuning if t.method == method), ())
 
     def stage(self, train_field: str) -> StageRecipe:
         """The recipe of a `TrainConfig` field (`stage1` or `stage2`, see `MethodSpec.train_field`)."""
@@ -99,18 +127,19 @@ class TaskRecipe:
     def episode_horizon(self) -> int:
         return self.horizon if self.horizon is not None else task_spec(self.task).max_episode_steps
 
-    def config_overrides(self, preset: str) -> list[str]:
-        """The `clsdp train --override` items that turn `preset` into this recipe: `overrides`, and
-        the image size of both models where it is not the preset's."""
+    def config_overrides(self, preset: str, method: str | None = None) -> list[str]:
+        """The `clsdp train --override` items that turn `preset` into this recipe (for `method`):
+        `overrides`, the method's tuned overrides, and the image size of both models where it is not
+        the preset's."""
+        items = [*self.overrides, *(self.method_overrides(method) if method else ())]
         if self.image_size == PRESETS[preset]().dims.image_size:  # both models' dims (ExperimentConfig.dims)
-            return list(self.overrides)
-        return [*self.overrides,
-                *(f"{part}.dims.image_size={self.image_size}" for part in ("contextualizer", "action_expert"))]
+            return items
+        return [*items, *(f"{part}.dims.image_size={self.image_size}" for part in ("contextualizer", "action_expert"))]
 
     def method_config(self, preset: str, method: str, **dims: int) -> ExperimentConfig:
         """The config this recipe trains `method` with (`clsdp train`'s: the preset with the data's
         `dims`, configured as the method, with `config_overrides`), training cadence aside."""
-        return apply_overrides(configure(PRESETS[preset]().with_dims(**dims), method), self.config_overrides(preset))
+        return apply_overrides(configure(PRESETS[preset]().with_dims(**dims), method), self.config_overrides(preset, method))
 
 
 @dataclass(frozen=True)
@@ -207,8 +236,9 @@ def config_path(name: str) -> Path:
     return committed
 
 
-def load_config(name: str) -> BenchmarkConfig:
-    """Read and check a benchmark config; BenchmarkConfigError names the file and the field."""
+def load_config(name: str, check: bool = True) -> BenchmarkConfig:
+    """Read and check a benchmark config; BenchmarkConfigError names the file and the field.
+    `check=False` checks the fields' types only (a tuning trial read from another config)."""
     path = config_path(name)
     try:
         data = json.loads(path.read_text())
@@ -218,7 +248,8 @@ def load_config(name: str) -> BenchmarkConfig:
         raise BenchmarkConfigError(f"{path}: cannot read it ({error})") from None
     try:
         config = parse_config(data, source=_shown(path))
-        check_config(config)
+        if check:
+            check_config(config)
     except (_FieldError, ValueError, KeyError) as error:
         message = error.args[0] if isinstance(error, KeyError) and error.args else error
         raise BenchmarkConfigError(f"{path}: {message}") from None
@@ -330,7 +361,8 @@ def check_config(config: BenchmarkConfig) -> None:
             raise ValueError(f"{where}.val_ratio: must be in [0, 1), got {recipe.val_ratio}")
         if recipe.horizon is not None and recipe.horizon < 1:
             raise ValueError(f"{where}.horizon: must be >= 1 or null, got {recipe.horizon}")
-        _check_overrides(recipe, config.preset, where)
+        _check_overrides(recipe.overrides, config.preset, f"{where}.overrides")
+        _check_tuning(recipe, config, where)
         for stage in ("stage1", "stage2"):
             r = recipe.stage(stage)
             if r.steps < 1:
@@ -345,14 +377,45 @@ def check_config(config: BenchmarkConfig) -> None:
                                  "val_ratio > 0 (or set eval_every to 0)")
 
 
-def _check_overrides(recipe: TaskRecipe, preset: str, where: str) -> None:
+def _check_overrides(overrides: tuple[str, ...], preset: str, where: str) -> None:
     """Each override names a preset field and a valid value, and none is one the recipe sets itself."""
-    for i, item in enumerate(recipe.overrides):
+    for i, item in enumerate(overrides):
         path = item.partition("=")[0].split(".")
         if path[0] in ("stage1", "stage2") or "dims" in path:
-            raise ValueError(f"{where}.overrides[{i}]: {item!r}: set image size and training steps with the "
+            raise ValueError(f"{where}[{i}]: {item!r}: set image size and training steps with the "
                              "recipe's own fields")
         try:
             apply_overrides(PRESETS[preset](), [item])
         except (ValueError, TypeError) as error:
-            raise ValueError(f"{where}.overrides[{i}]: {error}") from None
+            raise ValueError(f"{where}[{i}]: {error}") from None
+
+
+def _check_tuning(recipe: TaskRecipe, config: BenchmarkConfig, where: str) -> None:
+    """Each entry is one of the benchmark's methods, once; its trials are validation-seed configs that
+    train it on this task; every method has an entry with the same number of trials."""
+    if not recipe.tuning:
+        return
+    methods = [s.name for s in config.method_specs()]
+    budgets: dict[str, int] = {}
+    for i, tuning in enumerate(recipe.tuning):
+        at = f"{where}.tuning[{i}]"
+        if tuning.method not in methods:
+            raise ValueError(f"{at}.method: {tuning.method!r} is not a method of this benchmark ({', '.join(methods)})")
+        if tuning.method in budgets:
+            raise ValueError(f"{at}.method: {tuning.method!r} has two tuning entries")
+        budgets[tuning.method] = len(tuning.trials)
+        _check_overrides(tuning.overrides, config.preset, f"{at}.overrides")
+        for k, name in enumerate(tuning.trials):
+            trial = load_config(name, check=False)  # BenchmarkConfigError names the trial's file
+            if trial.seed_split != "val":
+                raise ValueError(f"{at}.trials[{k}]: {name!r} is evaluated on the {trial.seed_split!r} seeds; "
+                                 "a recipe is chosen on the validation seeds (\"seed_split\": \"val\")")
+            if tuning.method not in {s.name for s in trial.method_specs()}:
+                raise ValueError(f"{at}.trials[{k}]: {name!r} does not train {tuning.method!r}")
+            if recipe.task not in {r.task for r in trial.tasks}:
+                raise ValueError(f"{at}.trials[{k}]: {name!r} has no {recipe.task} recipe")
+    counts = {m: budgets.get(m, 0) for m in methods}
+    if len(set(counts.values())) > 1:
+        shown = ", ".join(f"{m} {n}" for m, n in counts.items())
+        raise ValueError(f"{where}.tuning: unequal tuning budgets (trials: {shown}); every method of the benchmark "
+                         "gets as many validation-seed trials as the others")

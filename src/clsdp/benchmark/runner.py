@@ -114,7 +114,7 @@ def train_job(step: Step, agent: int | None, config: BenchmarkConfig, paths: Ben
         argv += ["--checkpoint-every", str(stage.checkpoint_every)]
     if agent is not None:
         argv += ["--agent", str(agent)]
-    overrides = recipe.config_overrides(config.preset)
+    overrides = recipe.config_overrides(config.preset, step.method)
     if overrides:
         argv += ["--override", *overrides]
     return Job(tuple(argv), paths.log(step, agent), threads=threads)
