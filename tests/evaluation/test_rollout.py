@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from types import SimpleNamespace
 
 import gymnasium as gym
 import h5py
@@ -199,6 +200,18 @@ def test_episodes_record_the_first_step_of_every_task_condition(liftbarrier_demo
     assert result.length == steps["success"] + 2
 
 
+def test_an_arm_that_stops_short_is_recorded_still_to_the_end(liftbarrier_demos: tuple[DemoConfig, dict]) -> None:
+    actions = _demo_actions(liftbarrier_demos)
+    actions["panda-1"] = actions["panda-1"][:20]  # then holds its 20th target: it stops short
+    env = make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA)
+    settings = RolloutSettings(task="LiftBarrier", make_team=None, camera_hw=CAMERA, max_steps=90)
+    result = run_episode(env, ReplayTeam(actions), settings, seed=0)
+    env.close()
+    assert not result.success_once
+    assert 20 < result.first_steps["panda-1_still_to_end"] < 40  # once it has settled on its last target
+    assert "panda-0_still_to_end" not in result.first_steps  # still replaying its demo at step 90
+
+
 def test_state_only_diagnostic_reads_at_run_time_the_poses_it_trained_on(tiny_run: Path, tmp_path: Path) -> None:
     from clsdp.constants import PRIV_OBJECT_POSE
     from clsdp.data.store import DatasetStore
@@ -230,6 +243,8 @@ class InfoEnv:
 
     def __init__(self, info: dict) -> None:
         self.info, self.unwrapped = info, self
+        arm = SimpleNamespace(robot=SimpleNamespace(get_qpos=lambda: torch.zeros(1, 9)))
+        self.agent = SimpleNamespace(agents=[arm, arm])  # two arms that never move
 
     def reset(self, seed: int, options: dict) -> tuple[dict, dict]:
         return {}, self.info

@@ -55,8 +55,9 @@ class Episode:
     success_original_once: bool | None = None
     """RoboFactory's original success check at any step (None in version-1 files)."""
     first_steps: dict[str, int] = field(default_factory=dict)
-    """Condition name (the task's `evaluate()` keys: success, sub-conditions) -> first control step
-    (1-based) at which it held; conditions that never held are absent."""
+    """Condition name (the task's `evaluate()` keys: success, sub-conditions; and the rollout's
+    `<agent>_still_to_end`, `clsdp.evaluation.stillness`) -> first control step (1-based) at which
+    it held; conditions that never held are absent."""
 
 
 @dataclass(frozen=True)

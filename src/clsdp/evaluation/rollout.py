@@ -8,7 +8,9 @@ that team reset and that step, from the env's observation to its joint action, w
 or `hold_after_success` steps after the first success, and `success_at_end` is success at that
 last step. Every boolean condition the task's `evaluate()` reports (success, RoboFactory's
 `success_original`, sub-conditions such as grasped or lifted) is tracked: `first_steps` holds the
-first step at which each held, so a failed episode still says how far the team got; a task that
+first step at which each held, so a failed episode still says how far the team got, beside
+`<agent>_still_to_end` for an arm that stood still for the episode's last 50 steps or more
+(`clsdp.evaluation.stillness`); a task that
 reports no `success_original` is refused at reset rather than read as 0 %. Each
 episode starts from a rebuilt scene (`reset_episode`: a reused PhysX scene remembers earlier
 episodes' contacts), diffusion noise comes from one generator per agent seeded by (seed, agent),
@@ -39,6 +41,7 @@ from clsdp.envs.make import DEPTH_OBS_MODE
 from clsdp.envs.registry import task_spec
 from clsdp.envs.render_profile import RENDER_PROFILES
 from clsdp.envs.video import tile_cameras, write_video
+from clsdp.evaluation.stillness import StillnessTracker
 from clsdp.methods.team import Team
 from clsdp.workers import run_in_workers
 
@@ -167,6 +170,7 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
     first_steps: dict[str, int] = {}
     success, steps = False, 0
     observed = True
+    stillness = StillnessTracker(arm_qpos(env))
     while steps < limit:
         action = acting.act(obs if observed else None)
         observed = record or settings.render_every_step or team.reads_next_observation()
@@ -180,8 +184,10 @@ def run_episode(env, team, settings: RolloutSettings, seed: int) -> EpisodeResul
         for name, held in condition_flags(info).items():
             if held:
                 first_steps.setdefault(name, steps)
+        stillness.update(steps, arm_qpos(env))
         if "success" in first_steps and steps - first_steps["success"] >= settings.hold_after_success:
             break
+    first_steps.update(stillness.conditions(steps))
     if record:
         write_video(settings.video_dir / f"{task_spec(settings.task).name}_seed{seed}.mp4", frames)
     return EpisodeResult(seed, env.unwrapped.instructions[0], "success" in first_steps, success, steps,
@@ -198,6 +204,11 @@ def require_success_checks(info: dict, task: str) -> None:
     if missing:
         raise ValueError(f"task {task}: its evaluate() reports no {', '.join(missing)}; every task must report "
                          f"{' and '.join(REQUIRED_CHECKS)} (docs/tasks.md)")
+
+
+def arm_qpos(env: gym.Env) -> list[np.ndarray]:
+    """Every agent's measured joint positions in env 0."""
+    return [a.robot.get_qpos()[0].cpu().numpy() for a in env.unwrapped.agent.agents]
 
 
 def condition_flags(info: dict) -> dict[str, bool]:
