@@ -32,6 +32,20 @@ class ReportConfig:
     out: Path = Path("docs/expert_report")
     """Writes <out>.md and <out>.json."""
 
+    def command_line(self) -> str:
+        """The `clsdp demos report` command that makes this report (options left at their default omitted,
+        the seeds always given)."""
+        default = ReportConfig()
+        parts = ["clsdp demos report"]
+        if self.tasks != default.tasks:
+            parts.append("--tasks " + " ".join(self.tasks))
+        parts.append(f"--seeds {self.seeds} --seed-start {self.seed_start}")
+        if self.workers != default.workers:
+            parts.append(f"--workers {self.workers}")
+        if self.out != default.out:
+            parts.append(f"--out {self.out}")
+        return " ".join(parts)
+
 
 @dataclass
 class TaskSummary:
@@ -87,7 +101,7 @@ def expert_report(config: ReportConfig) -> list[TaskSummary]:
 
 def markdown_table(summaries: list[TaskSummary], config: ReportConfig) -> str:
     lines = [
-        f"# Scripted expert report\n\nProduced by `clsdp demos report --seeds {config.seeds} --seed-start {config.seed_start}` "
+        f"# Scripted expert report\n\nProduced by `{config.command_line()}` "
         f"(state mode, {config.workers} worker processes). Episodes/min is per worker process.\n",
         "| task | agents | success | mean steps (successful) | episodes/min | failures |",
         "|---|---|---|---|---|---|",
