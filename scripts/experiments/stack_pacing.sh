@@ -18,18 +18,11 @@ SEEDS=${SEEDS:-0 1}
 WORK=outputs/stack_pacing
 OUT=docs/learning/stack_pacing
 export OMP_NUM_THREADS=1
-mkdir -p outputs/snapshots "$OUT" "$WORK"
+source scripts/experiments/expert_data.sh
+mkdir -p "$OUT"
 for side in ${SIDES:-after before}; do
   rev=$BEFORE; [ "$side" = after ] && rev=$AFTER
-  rev=$(git rev-parse --short "$rev")
-  tree=outputs/snapshots/$rev
-  [ -d "$tree" ] || git worktree add --detach "$tree" "$rev"
-  clsdp=(env PYTHONPATH="$PWD/$tree/src" .venv/bin/python -m clsdp.cli)
-  demos=$WORK/$side/demos
-  [ -f "$demos/$TASK/manifest.json" ] || "${clsdp[@]}" demos --task "$TASK" --num 150 --workers 2 \
-    --camera-height 128 --camera-width 128 --out "$demos" > "$WORK/${side}_demos.log" 2>&1
-  data=$WORK/$side/$TASK.zarr
-  [ -d "$data" ] || "${clsdp[@]}" data build --demos "$demos/$TASK" --out "$data" --image-size 64 --val-ratio 0.1
+  expert_data "$rev" "$WORK/$side" "$TASK"  # sets clsdp and data
   for seed in $SEEDS; do
     tag=_pacing_$side; [ "$seed" = 0 ] || tag=${tag}_seed$seed
     CLSDP="${clsdp[*]}" DATA=$data TAG=$tag SEED=$seed SPLIT=val EPISODES=50 STEPS=4000 \

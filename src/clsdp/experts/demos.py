@@ -44,6 +44,11 @@ class DemoConfig:
     """Also record the global head camera (no dataset or policy reads it; the agents' cameras are always recorded)."""
     max_attempts: int | None = None
     """Give up after this many seeds (default: 2 * num + 10)."""
+    action_noise: float = 0.0
+    """DART noise (`clsdp.experts.action_noise`): standard deviation (rad) of a smooth random offset on
+    every arm's executed joint targets; the recorded actions stay the expert's. 0 = clean demos."""
+    action_noise_steps: int = 10
+    """Correlation time of that offset, in control steps."""
 
     @property
     def task_dir(self) -> Path:
@@ -64,6 +69,9 @@ class DemoConfig:
         for name in ("num", "workers", "camera_height", "camera_width"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.action_noise < 0 or self.action_noise_steps < 1:
+            raise ValueError(f"action_noise must be >= 0 and action_noise_steps >= 1, got {self.action_noise} "
+                             f"and {self.action_noise_steps}")
         if self.max_attempts is not None and self.max_attempts < 1:
             raise ValueError(f"max_attempts must be >= 1, got {self.max_attempts}")
         check_demo_seeds(self.seed_start, self.attempts)
@@ -113,6 +121,10 @@ def _run_seed(worker: tuple[DemoConfig, gym.Env], seed: int) -> SeedOutcome:
     from clsdp.experts.solve import run_expert
 
     config, env = worker
+    if config.action_noise > 0:
+        from clsdp.experts.action_noise import JointTargetNoise
+
+        env = JointTargetNoise(env, config.action_noise, config.action_noise_steps)
     recorder = EpisodeRecorder(env, config.task_dir, f"seed_{seed:07d}", f"clsdp scripted expert, seed {seed}")
     result = run_expert(recorder, seed)
     recorder.finish(keep=result.success)
@@ -179,6 +191,8 @@ def _write_manifest(config: DemoConfig, outcomes: dict[int, SeedOutcome], seeds:
         "mean_steps": sum(outcomes[s].steps for s in kept) / len(kept),
         "camera_hw": [config.camera_height, config.camera_width],
         "render_profile": config.render_profile,
+        "action_noise": config.action_noise,
+        "action_noise_steps": config.action_noise_steps,
         "workers": config.workers,
         "seconds_this_run": seconds,
     }
