@@ -130,7 +130,8 @@ def test_a_stacking_comparison_shows_its_handovers(tmp_path: Path) -> None:
     def stacking(path: Path, b_over_goal: int) -> Path:
         episodes = tuple(Episode(seed=EVAL_SEED_START + k, instruction="stack", success_once=False,
                                  success_at_end=False, length=500, success_original_once=False,
-                                 first_steps={"cubeA_lifted": 40, "cubeA_placed": 120, "cubeB_over_goal": b_over_goal})
+                                 first_steps={"cubeA_grasped": 30, "cubeA_lifted": 40, "cubeA_over_goal": 90,
+                                              "cubeA_placed": 120, "cubeB_over_goal": b_over_goal})
                          for k in range(3))
         save_results(EvalResults(task="TwoRobotsStackCube", num_agents=2, method="clsdp",
                                  method_label=METHODS["clsdp"].label, preset="cpu", encoder="e", checkpoint="runs/clsdp",
@@ -145,6 +146,8 @@ def test_a_stacking_comparison_shows_its_handovers(tmp_path: Path) -> None:
     assert "## Hand-overs" in text
     assert "| 1 | cubeA -> cubeB | 3/3 | 3 | 0 (–) | 0 |" in text  # B over the goal before A was placed
     assert "| 2 | cubeA -> cubeB | 3/3 | 0 | 3 (30) | 0 |" in text
+    assert "| cubeB over the goal too early | 3 | 0 |" in text and "| cubeB not placed | 0 | 3 |" in text
+    assert json.loads(out.with_suffix(".json").read_text())["rows"][1]["stops"]["cubeB not placed"] == 3
     lift = tmp_path / "lift"
     comparison_command(["--results", str(_results(tmp_path / "l1.json", {0})), str(_results(tmp_path / "l2.json", {1})),
                         "--out", str(lift)])

@@ -9,6 +9,7 @@ from clsdp.evaluation.metrics import (
     holm_adjusted,
     paired_outcome,
     parameter_efficiency,
+    stopping_points,
     success_rate,
     wilson_interval,
 )
@@ -129,3 +130,27 @@ def test_handovers_tell_an_early_a_late_and_a_missing_next_arm_apart() -> None:
 def test_no_handovers_from_files_without_the_placed_condition() -> None:
     assert handovers([_stack_episode(0, cubeA_over_goal=100, cubeB_over_goal=200)], ("cubeA", "cubeB")) == []
     assert handovers([_stack_episode(0, cubeA_placed=100)], ()) == []
+
+
+def test_every_stacking_episode_stops_at_the_first_phase_it_did_not_reach() -> None:
+    won = Episode(seed=9, instruction="stack", success_once=True, success_at_end=True, length=300,
+                  success_original_once=True, first_steps={"cubeA_lifted": 40, "success": 300})
+    episodes = [
+        _stack_episode(0, cubeA_grasped=30),  # held A, never lifted it
+        _stack_episode(1, cubeA_grasped=30, cubeA_lifted=40, cubeA_over_goal=90),  # carried, never set down
+        _stack_episode(2, cubeA_grasped=30, cubeA_lifted=40, cubeA_over_goal=90, cubeA_placed=130, cubeB_over_goal=100),
+        _stack_episode(3, cubeA_grasped=30, cubeA_lifted=40, cubeA_over_goal=90, cubeA_placed=130),  # B stayed
+        _stack_episode(4, cubeA_grasped=30, cubeA_lifted=40, cubeA_over_goal=90, cubeA_placed=130, cubeB_over_goal=150,
+                       cubeB_placed=190),  # both placed, never at once
+        _stack_episode(5),
+        won,
+    ]
+    stops = dict(stopping_points(episodes, ("cubeA", "cubeB")))
+    assert list(stops) == ["cubeA not grasped", "cubeA not lifted", "cubeA not over the goal", "cubeA not placed",
+                           "cubeB never over the goal", "cubeB over the goal too early", "cubeB not placed",
+                           "all placed, never all at once", "success"]
+    assert stops == {"cubeA not grasped": 1, "cubeA not lifted": 1, "cubeA not over the goal": 0, "cubeA not placed": 1,
+                     "cubeB never over the goal": 1, "cubeB over the goal too early": 1, "cubeB not placed": 0,
+                     "all placed, never all at once": 1, "success": 1}
+    assert sum(stops.values()) == len(episodes)
+    assert stopping_points([_stack_episode(0, cubeA_over_goal=100)], ("cubeA", "cubeB")) == []  # before `placed`

@@ -27,7 +27,14 @@ from pathlib import Path
 
 from clsdp.atomic import atomic_write_outputs
 from clsdp.envs.registry import task_spec
-from clsdp.evaluation.metrics import ConditionProgress, HandOver, condition_progress, handovers, paired_outcome
+from clsdp.evaluation.metrics import (
+    ConditionProgress,
+    HandOver,
+    condition_progress,
+    handovers,
+    paired_outcome,
+    stopping_points,
+)
 from clsdp.evaluation.pooled import PooledArm, PooledPair, pool, pooled_lines
 from clsdp.evaluation.report import Cell, ReportError, success_cell
 from clsdp.evaluation.report.markdown import HANDOVER_COLUMNS, HANDOVER_EXPLAINED, handover_cells
@@ -58,6 +65,8 @@ class Row:
     """The file's episodes; more than `success.episodes` when only the common seeds are compared."""
     handovers: tuple[HandOver, ...] = ()
     """A turn-taking task's hand-overs (`metrics.handovers`); empty for other tasks and older files."""
+    stops: tuple[tuple[str, int], ...] = ()
+    """A turn-taking task's episodes by where they stopped (`metrics.stopping_points`); empty otherwise."""
 
 
 @dataclass(frozen=True)
@@ -100,7 +109,8 @@ def _row(path: Path, name: str, results: EvalResults, episodes_in_file: int) -> 
     failed = [e for e in results.episodes if not e.success_once]
     return Row(name, results.checkpoint, success_cell(str(path), results), original,
                tuple(condition_progress(results.episodes)), tuple(condition_progress(failed)), len(failed),
-               episodes_in_file, tuple(handovers(results.episodes, task_spec(results.task).handover)))
+               episodes_in_file, tuple(handovers(results.episodes, order := task_spec(results.task).handover)),
+               tuple(stopping_points(results.episodes, order)))
 
 
 def _distinct_names(loaded: Sequence[tuple[Path, EvalResults]]) -> list[str]:
@@ -211,6 +221,18 @@ def render_markdown(comparison: Comparison, command: str) -> str:
                   "are left out.", "", f"| # | {HANDOVER_COLUMNS} |", "|---|---|---|---|---|---|"]
         lines += [f"| {k} | {handover_cells(h, MISSING)} |" for k, row in enumerate(comparison.rows, 1)
                   for h in row.handovers]
+    if any(row.stops for row in comparison.rows):
+        lines += ["", "## Where the episodes stopped", "",
+                  "Per file, each episode once, at the first phase of the task's order it did not reach: the first "
+                  "cube grasped, lifted, over the goal, placed; each next cube over the goal after the one below "
+                  "was placed (too early: before it), placed; then success. Files without the placed condition "
+                  f"are {MISSING}.", "",
+                  "| where | " + " | ".join(f"#{k}" for k in range(1, len(comparison.rows) + 1)) + " |",
+                  "|---|" + "---|" * len(comparison.rows)]
+        labels = next(row.stops for row in comparison.rows if row.stops)
+        for i, (label, _) in enumerate(labels):
+            cells = [str(row.stops[i][1]) if row.stops else MISSING for row in comparison.rows]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += ["", "## Pairs", "", "Per pair of runs, the seeds that one solved and the other did not (strict check), "
               "and the exact McNemar test's two-sided p-value on them.", "",
               "| first | second | only first | only second | both | p |", "|---|---|---|---|---|---|"]
@@ -231,10 +253,14 @@ def comparison_dict(comparison: Comparison, command: str) -> dict:
 
 
 def _row_dict(row: Row) -> dict:
-    """A row's JSON; `handovers` only where the task has them (files of other tasks read as before)."""
+    """A row's JSON; `handovers` and `stops` only where the task has them (files of other tasks read as before)."""
     data = asdict(row)
     if not row.handovers:
         del data["handovers"]
+    if not row.stops:
+        del data["stops"]
+    else:
+        data["stops"] = dict(row.stops)
     return data
 
 

@@ -155,6 +155,47 @@ def handovers(episodes: Sequence[Episode], order: Sequence[str]) -> list[HandOve
     return rows
 
 
+ALL_PLACED = "all placed, never all at once"
+"""An episode whose objects were each placed at some step while the success check never held."""
+
+
+def stopping_points(episodes: Sequence[Episode], order: Sequence[str]) -> list[tuple[str, int]]:
+    """Where each episode of a turn-taking task (objects placed in `order`) stopped, in the task's order:
+    the first object not grasped, not lifted, not over the goal, not placed; each next object never over
+    the goal, over it before the one below was placed (too early), not placed; every object placed but the
+    success check never held (`ALL_PLACED`); else success. Every
+    category with its episode count (zeros included); none for files without the placed condition."""
+    if not any(f"{name}_placed" in e.first_steps or f"{name}_lifted" in e.first_steps
+               for e in episodes for name in order):
+        return []
+    first = order[0]
+    labels = [f"{first} not {phase}" for phase in ("grasped", "lifted", "over the goal", "placed")]
+    for above in order[1:]:
+        labels += [f"{above} never over the goal", f"{above} over the goal too early", f"{above} not placed"]
+    counts = dict.fromkeys([*labels, ALL_PLACED, "success"], 0)
+    for episode in episodes:
+        counts[_stopped_at(episode, order)] += 1
+    return list(counts.items())
+
+
+def _stopped_at(episode: Episode, order: Sequence[str]) -> str:
+    steps, first = episode.first_steps, order[0]
+    if episode.success_once:
+        return "success"
+    for phase, key in (("grasped", "grasped"), ("lifted", "lifted"), ("over the goal", "over_goal"), ("placed", "placed")):
+        if f"{first}_{key}" not in steps:
+            return f"{first} not {phase}"
+    for below, above in zip(order, order[1:], strict=False):
+        over = steps.get(f"{above}_over_goal")
+        if over is None:
+            return f"{above} never over the goal"
+        if over < steps[f"{below}_placed"]:
+            return f"{above} over the goal too early"
+        if f"{above}_placed" not in steps:
+            return f"{above} not placed"
+    return ALL_PLACED
+
+
 def parameter_efficiency(success_percents: Sequence[float], parameters: float) -> float:
     """Table III: mean success % over a group's tasks per million parameters."""
     if not success_percents:
