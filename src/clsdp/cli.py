@@ -59,6 +59,8 @@ COMMANDS: dict[str, Command] = {
                                    "Integrated Gradients maps of the action chunk over an agent's camera."),
     "analyze attention": Command("clsdp.analysis.commands:attention_command",
                                  "Text-vs-image attention mass of the contextualizer prior."),
+    "analyze trace": Command("clsdp.analysis.commands:trace_command",
+                             "One evaluation episode step by step: TCPs, grippers, joints, objects, conditions."),
     "bench env": Command("clsdp.speed.commands:env_command",
                          "Median ms per env step: fast vs stock Panda meshes, all head cameras vs the agents'."),
     "bench rollout": Command("clsdp.speed.commands:rollout_command",

@@ -1,4 +1,4 @@
-"""`clsdp analyze attribution | attention` end to end on a 1-step synthetic CLS-DP run."""
+"""`clsdp analyze attribution | attention | trace` end to end on a 1-step synthetic CLS-DP run."""
 
 from __future__ import annotations
 
@@ -56,6 +56,23 @@ def test_attention_masses_split_between_text_and_image(run_root: Path, tmp_path:
         heads = len(agent["text_mass_per_layer_and_head"][0])
         assert heads > 1 and sum(agent["text_mass_per_layer_and_head"][0]) / heads == pytest.approx(agent["text_mass"])
     assert (out / "attention.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_a_trace_records_every_step_of_the_evaluated_episode(run_root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "trace"
+    main(["analyze", "trace", "--task", "LiftBarrier", "--checkpoint", str(run_root), "--seed-split", "val",
+          "--episode", "2", "--max-steps", "4", *CAMERA, "--out", str(out)])
+    trace = json.loads((out / "trace.json").read_text())
+    assert trace["schema"] == "clsdp.trace/1" and trace["seed"] == 900_002 and trace["commit"]
+    assert [s["step"] for s in trace["steps"]] == [1, 2, 3, 4]
+    step = trace["steps"][0]
+    assert set(step["tcp"]) == set(step["qpos"]) == set(step["gripper"]) == {"panda-0", "panda-1"}
+    assert len(step["tcp"]["panda-0"]) == 3 and len(step["qpos"]["panda-1"]) == 9 and step["objects"]
+    assert isinstance(trace["first_steps"], dict)
+    assert (out / "trace.png").read_bytes().startswith(b"\x89PNG")
+    with pytest.raises(SystemExit, match="--episode must be >= 0"):
+        main(["analyze", "trace", "--task", "LiftBarrier", "--checkpoint", str(run_root), "--episode", "-1", *CAMERA,
+              "--out", str(tmp_path / "bad")])
 
 
 def test_bad_options_are_one_line(run_root: Path, tmp_path: Path) -> None:

@@ -1,4 +1,4 @@
-"""`clsdp analyze attribution | attention`: thin tyro layers over the two analysis studies."""
+"""`clsdp analyze attribution | attention | trace`: thin tyro layers over the analysis studies."""
 
 from __future__ import annotations
 
@@ -26,4 +26,16 @@ def attention_command(argv: list[str]) -> None:
         path = run_attention(args)
     except (ValueError, FileNotFoundError, KeyError) as error:
         raise SystemExit(f"clsdp analyze attention: error: {error}") from None
+    print(f"wrote {path} and {path.with_suffix('.png')}")
+
+
+def trace_command(argv: list[str]) -> None:
+    """One evaluation episode step by step: TCPs, grippers, joints, objects and conditions."""
+    from clsdp.analysis.trace_study import TraceArgs, run_trace
+
+    args = tyro.cli(TraceArgs, args=argv, prog="clsdp analyze trace")
+    try:
+        path = run_trace(args)
+    except (ValueError, FileNotFoundError, KeyError) as error:
+        raise SystemExit(f"clsdp analyze trace: error: {error}") from None
     print(f"wrote {path} and {path.with_suffix('.png')}")

@@ -10,7 +10,7 @@ from clsdp.atomic import atomic_write
 from clsdp.provenance import run_provenance
 
 
-def write_json(path: Path, schema: str, payload: dict[str, Any], args: Any) -> Path:
-    """`payload` with the schema name and the run's provenance, as indented JSON."""
-    atomic_write(path, json.dumps({"schema": schema, **run_provenance(args), **payload}, indent=2) + "\n")
+def write_json(path: Path, schema: str, payload: dict[str, Any], args: Any, indent: int | None = 2) -> Path:
+    """`payload` with the schema name and the run's provenance, as JSON (indented unless `indent` is None)."""
+    atomic_write(path, json.dumps({"schema": schema, **run_provenance(args), **payload}, indent=indent) + "\n")
     return path
