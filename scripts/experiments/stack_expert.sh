@@ -8,7 +8,7 @@
 #   EXPERT=39592c0 TAG=cue bash scripts/experiments/stack_expert.sh [TASK]   (the hand-over on a visible cue)
 #   EXPERT=74468ef TAG=async bash scripts/experiments/stack_expert.sh        (arms on their own scripts)
 #   EXPERT=1a358fb TAG=dart DEMO_ARGS="--action-noise 0.01" BASELINE=async bash scripts/experiments/stack_expert.sh
-# TASK defaults to TwoRobotsStackCube. Writes outputs/stack_TAG/ (demos, dataset),
+# TASK defaults to TwoRobotsStackCube. Writes outputs/stack_TAG/ (demos, dataset), docs/learning/stack_TAG/demos_manifest.json,
 # docs/learning/state_only/TASK_TAG[_seed<s>]_* and docs/learning/stack_TAG/TASK.md. Resumable.
 # ~18 min of demos, then ~8 min a training seed on 2 idle cores.
 set -euo pipefail
@@ -23,6 +23,7 @@ source scripts/experiments/expert_data.sh
 mkdir -p "$OUT"
 read -r -a demo_args <<< "${DEMO_ARGS:-}"
 expert_data "$EXPERT" "outputs/stack_$TAG" "$TASK" "${demo_args[@]}"  # sets clsdp and data
+cp "outputs/stack_$TAG/demos/$TASK/manifest.json" "$OUT/demos_manifest.json"  # kept and failed demo seeds
 results=()
 for seed in $SEEDS; do
   suffix=; [ "$seed" = 0 ] || suffix=_seed$seed
