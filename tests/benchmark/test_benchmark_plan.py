@@ -347,6 +347,8 @@ def test_bad_input_gives_one_error_line(tmp_path: Path) -> None:
              "no validation": ({"tasks": [{**good["tasks"][0], "stage2": {"steps": 4}}]}, r"stage2\.eval_every: validation every 1000"),
              "bad override": ({"tasks": [{**good["tasks"][0], "overrides": ["contextualizer.bogus=1"]}]},
                               r"tasks\[0\]\.overrides\[0\]: override 'contextualizer\.bogus=1': no field 'bogus'"),
+             "negative noise": ({"tasks": [{**good["tasks"][0], "demo_action_noise": -0.1}]},
+                                r"tasks\[0\]\.demo_action_noise: must be >= 0"),
              "recipe override": ({"tasks": [{**good["tasks"][0], "overrides": ["stage2.steps=9"]}]},
                                  r"tasks\[0\]\.overrides\[0\]: 'stage2\.steps=9': set image size and training steps")}
     for name, (change, match) in cases.items():
@@ -537,3 +539,20 @@ def test_a_tuning_record_refuses_unequal_budgets_and_trials_off_the_validation_s
     for tuning, trial_change, match in cases.values():
         path = _tuned_smoke(tmp_path, tuning, trial_change)
         _one_line_error(["--config", str(path), "--plan"], match)
+
+
+def test_demos_with_dart_noise_are_recorded_with_it_and_others_are_a_conflict(tmp_path: Path) -> None:
+    smoke = load_config("smoke")
+    config = dataclasses.replace(smoke, tasks=(dataclasses.replace(smoke.tasks[0], demo_action_noise=0.01),))
+    paths = BenchmarkPaths.of(config, tmp_path)
+    plan = make_plan(config, paths)
+    step = next(s for s in plan.steps if s.id == "LiftBarrier/demos")
+    argv = step_jobs(step, plan.status[step.id], config, plan.paths)[0].argv
+    assert argv[argv.index("--action-noise") + 1] == "0.01"
+    clean = step_jobs(step, plan.status[step.id], smoke, BenchmarkPaths.of(smoke, tmp_path))[0].argv
+    assert "--action-noise" not in clean
+    task_dir = paths.demo_dir("LiftBarrier")
+    task_dir.mkdir(parents=True)
+    (task_dir / "manifest.json").write_text(json.dumps({"demo_seeds": [0, 1], "camera_hw": [32, 32]}))  # clean
+    status = make_plan(config, paths).status["LiftBarrier/demos"]
+    assert status.state == CONFLICT and "recorded with action noise 0.0, the recipe asks 0.01" in status.detail

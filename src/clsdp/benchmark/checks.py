@@ -1,6 +1,7 @@
 """Whether one step's output is complete, read from disk (nothing is written). It is complete when:
 
-* demos: the task's `manifest.json` lists the recipe's number of demos and every one's h5 + json is there;
+* demos: the task's `manifest.json` lists the recipe's number of demos, recorded with its camera size and
+  action noise, and every one's h5 + json is there;
 * depth: every demo of the manifest has its h5 + json with depth, at the benchmark's camera size;
 * dataset: the zarr opens and was built from that many demos, at the recipe's image size and split,
   from the benchmark's cameras, and with geometry when a geometry method still has to train on it
@@ -70,8 +71,12 @@ def check_demos(config: BenchmarkConfig, recipe: TaskRecipe, paths: BenchmarkPat
     try:
         manifest = json.loads(manifest_path.read_text())
         kept, camera = list(manifest["demo_seeds"]), list(manifest["camera_hw"])
+        noise = float(manifest.get("action_noise", 0.0))  # manifests before the option: clean demos
     except (OSError, ValueError, KeyError, TypeError):
         return Check(False, f"{detail}; unreadable manifest", left=1 - have / recipe.demos)
+    if noise != recipe.demo_action_noise:
+        return Check(False, detail, conflict=f"{task_dir} was recorded with action noise {noise}, the recipe asks "
+                     f"{recipe.demo_action_noise} (demo_action_noise): delete it to record again")
     size = config.camera_size
     if camera != [size, size]:
         return Check(False, detail, conflict=f"{task_dir} was recorded with {camera[0]}x{camera[1]} cameras, the "

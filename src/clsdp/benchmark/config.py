@@ -103,6 +103,9 @@ class TaskRecipe:
     eval_episodes: int
     """Held-out episodes per method, on the benchmark's `seed_split` (1 000 000, ... for `eval`)."""
     val_ratio: float = 0.1
+    demo_action_noise: float = 0.0
+    """DART noise of the demos (rad, `clsdp demos --action-noise`; 0 = clean demos); recorded in the
+    demos' manifest, and demos recorded with another value are a conflict."""
     horizon: int | None = None
     """Evaluation episode limit; None = the task's max_episode_steps."""
     tuned: bool = False
@@ -357,6 +360,8 @@ def check_config(config: BenchmarkConfig) -> None:
         if recipe.image_size < preset_size:  # `clsdp train` opens the dataset at the preset's size first
             raise ValueError(f"{where}.image_size: {recipe.image_size} is below the {config.preset} preset's "
                              f"{preset_size} px, which `clsdp train` cannot read from a smaller dataset")
+        if recipe.demo_action_noise < 0:
+            raise ValueError(f"{where}.demo_action_noise: must be >= 0, got {recipe.demo_action_noise}")
         if not 0 <= recipe.val_ratio < 1:
             raise ValueError(f"{where}.val_ratio: must be in [0, 1), got {recipe.val_ratio}")
         if recipe.horizon is not None and recipe.horizon < 1:

@@ -72,8 +72,9 @@ class Job:
 
 def demos_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths) -> Job:
     recipe, size = config.recipe(step.task), str(config.camera_size)
+    noise = ("--action-noise", str(recipe.demo_action_noise)) if recipe.demo_action_noise else ()
     return Job(("demos", "--task", step.task, "--num", str(recipe.demos), "--workers", str(config.workers),
-                "--out", str(paths.demos_out), "--camera-height", size, "--camera-width", size), paths.log(step))
+                "--out", str(paths.demos_out), "--camera-height", size, "--camera-width", size, *noise), paths.log(step))
 
 
 def depth_job(step: Step, config: BenchmarkConfig, paths: BenchmarkPaths) -> Job:
