@@ -64,10 +64,12 @@ def test_a_trace_records_every_step_of_the_evaluated_episode(run_root: Path, tmp
           "--episode", "2", "--max-steps", "4", *CAMERA, "--out", str(out)])
     trace = json.loads((out / "trace.json").read_text())
     assert trace["schema"] == "clsdp.trace/1" and trace["seed"] == 900_002 and trace["commit"]
-    assert [s["step"] for s in trace["steps"]] == [1, 2, 3, 4]
-    step = trace["steps"][0]
-    assert set(step["tcp"]) == set(step["qpos"]) == set(step["gripper"]) == {"panda-0", "panda-1"}
-    assert len(step["tcp"]["panda-0"]) == 3 and len(step["qpos"]["panda-1"]) == 9 and step["objects"]
+    series = trace["series"]
+    assert series["step"] == [1, 2, 3, 4]
+    assert set(series["tcp"]) == set(series["qpos"]) == set(series["gripper"]) == {"panda-0", "panda-1"}
+    assert len(series["gripper"]["panda-0"]) == 4 and all(len(p) == 3 for p in series["tcp"]["panda-1"])
+    assert all(len(q) == 9 for q in series["qpos"]["panda-0"]) and series["objects"]
+    assert all(len(points) == 4 for points in series["objects"].values())
     assert isinstance(trace["first_steps"], dict)
     assert (out / "trace.png").read_bytes().startswith(b"\x89PNG")
     with pytest.raises(SystemExit, match="--episode must be >= 0"):

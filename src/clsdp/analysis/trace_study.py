@@ -5,8 +5,8 @@ instead. It rolls a trained team out on one seed exactly as `clsdp eval` does (s
 diffusion noise per (seed, agent), same deployment settings), and records at every control step
 each agent's TCP position, gripper command and joints, each task object's position, and the
 first step of every task condition. Writes `<out>/trace.json` (with the command, config and
-commit) and `<out>/trace.png` (TCP and object heights, and their distance to the goal where the
-task has one, against the step).
+commit; `series` holds one list per quantity, step by step) and `<out>/trace.png` (TCP and object
+heights, and their distance to the goal where the task has one, against the step).
 
     clsdp analyze trace --task TwoRobotsStackCube --method state_dp --seed-split val --episode 0 \
         --checkpoint outputs/experiments/state_only/TwoRobotsStackCube_async_seed1 --out docs/learning/x/trace
@@ -69,7 +69,8 @@ def trace_episode(args: TraceArgs) -> dict:
                    instruction_split="train" if args.seed_split == "demo" else "heldout")  # as `clsdp eval`
     limit = args.max_steps or task.max_episode_steps
     agents = [agent_uid(i) for i in range(task.num_agents)]
-    steps: list[dict] = []
+    series: dict = {"step": [], "tcp": {a: [] for a in agents}, "gripper": {a: [] for a in agents},
+                    "qpos": {a: [] for a in agents}, "objects": {}}
     first_steps: dict[str, int] = {}
     try:
         obs, _ = reset_episode(env, seed)
@@ -77,17 +78,17 @@ def trace_episode(args: TraceArgs) -> dict:
         acting.reset(seed)
         base = env.unwrapped
         objects = base.task_actors()
+        series["objects"] = {name: [] for name in objects}
         for step in range(1, limit + 1):
             action = acting.act(obs)
             obs, _, _, _, info = env.step(action)
-            arms = base.agent.agents
-            steps.append({
-                "step": step,
-                "tcp": {a: _rounded(arm.tcp.pose.p[0]) for a, arm in zip(agents, arms, strict=True)},
-                "gripper": {a: round(float(action[a][..., -1].item()), DIGITS) for a in agents},
-                "qpos": {a: _rounded(arm.robot.get_qpos()[0]) for a, arm in zip(agents, arms, strict=True)},
-                "objects": {name: _rounded(actor.pose.p[0]) for name, actor in objects.items()},
-            })
+            series["step"].append(step)
+            for agent, arm in zip(agents, base.agent.agents, strict=True):
+                series["tcp"][agent].append(_rounded(arm.tcp.pose.p[0]))
+                series["gripper"][agent].append(round(float(action[agent][..., -1].item()), DIGITS))
+                series["qpos"][agent].append(_rounded(arm.robot.get_qpos()[0]))
+            for name, actor in objects.items():
+                series["objects"][name].append(_rounded(actor.pose.p[0]))
             for name, held in condition_flags(info).items():
                 if held:
                     first_steps.setdefault(name, step)
@@ -96,7 +97,7 @@ def trace_episode(args: TraceArgs) -> dict:
     finally:
         env.close()
     return {"task": task.name, "method": spec.name, "method_label": spec.label, "seed": seed,
-            "seed_split": args.seed_split, "first_steps": first_steps, "steps": steps}
+            "seed_split": args.seed_split, "first_steps": first_steps, "series": series}
 
 
 def _rounded(values) -> list[float]:
@@ -107,18 +108,19 @@ def plot_trace(trace: dict, path: Path) -> None:
     """Heights of every TCP and object against the step, and their xy distance to the goal where there is one."""
     from matplotlib.figure import Figure
 
-    steps = [s["step"] for s in trace["steps"]]
-    has_goal = GOAL in trace["steps"][0]["objects"]
+    series = trace["series"]
+    steps = series["step"]
+    has_goal = GOAL in series["objects"]
     fig = Figure(figsize=(7.5, 5.0 if has_goal else 2.8))
     axes = fig.subplots(2 if has_goal else 1, 1, sharex=True, squeeze=False)[:, 0]
-    series = {f"TCP {a}": [s["tcp"][a] for s in trace["steps"]] for a in trace["steps"][0]["tcp"]}
-    series |= {name: [s["objects"][name] for s in trace["steps"]] for name in trace["steps"][0]["objects"] if name != GOAL}
-    for label, points in series.items():
+    lines = {f"TCP {a}": points for a, points in series["tcp"].items()}
+    lines |= {name: points for name, points in series["objects"].items() if name != GOAL}
+    for label, points in lines.items():
         xyz = np.asarray(points)
         style = "-" if label.startswith("TCP") else "--"
         axes[0].plot(steps, xyz[:, 2], style, label=label, linewidth=1)
         if has_goal:
-            goal = np.asarray([s["objects"][GOAL] for s in trace["steps"]])
+            goal = np.asarray(series["objects"][GOAL])
             axes[1].plot(steps, np.linalg.norm(xyz[:, :2] - goal[:, :2], axis=1), style, label=label, linewidth=1)
     axes[0].set_ylabel("height (m)")
     if has_goal:
@@ -131,7 +133,7 @@ def plot_trace(trace: dict, path: Path) -> None:
                  fontsize=7)
     fig.tight_layout()
     with atomic_output(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=80)
+        fig.savefig(tmp, format="png", dpi=70)
 
 
 def run_trace(args: TraceArgs) -> Path:
