@@ -81,9 +81,14 @@ def test_demos_from_an_unknown_benchmark_or_other_cameras_is_refused(tmp_path: P
 
 @pytest.mark.parametrize("variant", sorted((REPO / "benchmarks" / "variants").glob("*.json")), ids=lambda p: p.stem)
 def test_every_committed_variant_borrows_the_cpu_demos_it_can_use(variant: Path) -> None:
+    """A variant reads the cpu benchmark's demos, unless it changes how they are recorded (DART noise):
+    then it records its own, in its own folders."""
     config = load_config(str(variant))
     cpu = load_config("cpu")
-    assert config.demos_from == "cpu" and config.output_root != cpu.output_root and config.results_dir != cpu.results_dir
+    assert config.output_root != cpu.output_root and config.results_dir != cpu.results_dir
     for recipe in config.tasks:
-        assert recipe.demos == cpu.recipe(recipe.task).demos, "a variant reads the cpu demos: ask their number"
+        own_demos = recipe.demo_action_noise != cpu.recipe(recipe.task).demo_action_noise
+        assert (config.demos_from == "") == own_demos, "borrow the cpu demos unless the demo recipe differs"
+        if not own_demos:
+            assert recipe.demos == cpu.recipe(recipe.task).demos, "a variant reads the cpu demos: ask their number"
         assert recipe != cpu.recipe(recipe.task), "a variant changes something of the recipe"
