@@ -63,9 +63,3 @@ def test_a_wait_holds_until_the_signal_and_targets_are_read_when_the_move_starts
 def test_a_wait_no_script_can_end_is_an_error():
     with pytest.raises(RuntimeError, match="deadlock.*never"):
         run_concurrently(StubExecutor(2), {0: [Move(path(1), "a")], 1: [WaitFor("never")]})
-
-
-def test_a_grip_ramps_by_its_own_step_size():
-    ex = StubExecutor(1)
-    run_concurrently(ex, {0: [Grip(CLOSED, 3, ramp=0.8)]})
-    assert [grippers[0] for _, grippers in ex.log] == [pytest.approx(0.2), pytest.approx(-0.6), pytest.approx(-1.0)]

@@ -40,7 +40,6 @@ def test_the_stacking_expert_succeeds_and_overlaps_carry_with_retreat(task, most
     for i in range(1, agents):  # planned in the same control step: arm i sets off as arm i - 1 retreats
         assert phases.index(f"carry cube {i}") == phases.index(f"retreat {i - 1}") + 1
     assert ("close", stack_cubes.GRIPPER_STEPS) in executor.phase_steps
-    assert stack_cubes.GRIPPER_STEPS * stack_cubes.GRIPPER_RAMP_PER_STEP == 2.0  # fully open to fully closed
     # The phase conditions the progress table reads come in their order, cube after cube.
     cubes = ["cubeA", "cubeB", "cubeC"][:agents]
     for cube in cubes:

@@ -30,11 +30,10 @@ class Move:
 
 @dataclass(frozen=True)
 class Grip:
-    """Ramp the gripper command towards `command` by up to `ramp` a step, for `steps` control steps."""
+    """Ramp the gripper command towards `command` for `steps` control steps."""
 
     command: float
     steps: int
-    ramp: float = GRIPPER_RAMP
 
 
 @dataclass(frozen=True)
@@ -82,8 +81,7 @@ class _Cursor:
                 self.pending.extend((waypoint, None) for waypoint in path)
                 ex.phase_steps.append((step.phase, len(path)))
             elif isinstance(step, Grip):
-                values = _ramp(ex.gripper[agent], step.command, step.steps, step.ramp)
-                self.pending.extend((None, value) for value in values)
+                self.pending.extend((None, value) for value in _ramp(ex.gripper[agent], step.command, step.steps))
                 ex.phase_steps.append(("close" if step.command < 0 else "open", step.steps))
 
     def send(self, ex: MultiArmExecutor, agent: int) -> None:
@@ -96,11 +94,11 @@ class _Cursor:
             ex.gripper[agent] = gripper
 
 
-def _ramp(start: float, target: float, steps: int, ramp: float) -> list[float]:
-    """The gripper commands of `steps` steps moving by at most `ramp` a step towards `target`."""
+def _ramp(start: float, target: float, steps: int) -> list[float]:
+    """The gripper commands of `steps` steps moving by at most `GRIPPER_RAMP` a step towards `target`."""
     values, value = [], start
     for _ in range(steps):
-        value = float(np.round(value + np.clip(target - value, -ramp, ramp), 6))
+        value = float(np.round(value + np.clip(target - value, -GRIPPER_RAMP, GRIPPER_RAMP), 6))
         values.append(value)
     return values
 

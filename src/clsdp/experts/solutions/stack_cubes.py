@@ -5,9 +5,7 @@ lifts its cube straight up and carries it to the goal at once; agent i > 0 lifts
 back towards its own base and waits there until agent i - 1 has released its cube and risen, then
 carries cube i over the tower while agent i - 1 retreats (the retreat is shorter than the carry, so
 the arms never meet over it). No arm waits for another except at that hand-over. The grippers
-close and open in `GRIPPER_STEPS` steps, the pacing of RoboFactory's planner (docs/tasks.md), all the
-way (command -1 and +1, by `GRIPPER_RAMP_PER_STEP`), so that a held cube is squeezed with the
-gripper's whole range: a policy whose gripper output is a little off the demos' still holds it.
+close and open in `GRIPPER_STEPS` steps, the pacing of RoboFactory's planner (docs/tasks.md).
 """
 
 from __future__ import annotations
@@ -33,8 +31,6 @@ PULL_BACK = 0.10
 PLACE_CLEARANCE = 0.004
 """The carried cube is released this far above its support."""
 GRIPPER_STEPS = 10
-GRIPPER_RAMP_PER_STEP = 0.2
-"""Gripper command change per step: fully open (+1) to fully closed (-1) in `GRIPPER_STEPS` steps."""
 """Control steps of a gripper ramp (the executor's default is 20)."""
 RETREAT = 0.15
 """How far an arm withdraws towards its base after releasing."""
@@ -90,12 +86,12 @@ def _script(ex: MultiArmExecutor, agent: int) -> list[Step]:
     return [
         Move(shifted(grasp, dz=PRE_GRASP_HEIGHT), "pre-grasp"),
         Move(grasp, "grasp"),
-        Grip(CLOSED, GRIPPER_STEPS, GRIPPER_RAMP_PER_STEP),
+        Grip(CLOSED, GRIPPER_STEPS),
         Move(lifted, "lift"),
         *wait,
         Move(lambda: over_support(height=CARRY_HEIGHT), f"carry cube {agent}"),
         Move(over_support, f"lower cube {agent}"),
-        Grip(OPEN, GRIPPER_STEPS, GRIPPER_RAMP_PER_STEP),
+        Grip(OPEN, GRIPPER_STEPS),
         Move(lambda: over_support(dz=0.06), f"release cube {agent}"),
         Signal(f"released cube {agent}"),
         Move(retreat, f"retreat {agent}"),
