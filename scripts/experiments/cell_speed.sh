@@ -5,8 +5,9 @@
 # benchmark's recipe for TASK, evaluated on the validation seeds) from demos to the results file,
 # under outputs/cell_speed/<side>/; the baseline side runs the package of commit BASELINE (a git
 # worktree, PYTHONPATH); SIDES says which sides run, in that order. The success rates (paired by seed)
-# go to docs/results/cell_speed/TASK_METHOD.md (`clsdp report compare`), both timelines beside it.
-# Resumable like the benchmark. Hours: one LiftBarrier CLS-DP cell is about 1.3 h here before the speed work.
+# go to docs/results/cell_speed/TASK_METHOD.md (`clsdp report compare`), both results files
+# (TASK_METHOD_<side>.json) and both timelines beside it.
+# Resumable like the benchmark. One LiftBarrier CLS-DP side took 31-33 min here (docs/results/cell_speed/, 2026-12-25).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 TASK=${1:-LiftBarrier}
@@ -24,7 +25,10 @@ for side in $SIDES; do
     --methods "$METHOD" --root "$ROOT/$side"
 done
 results=()
-for side in $SIDES; do results+=("$ROOT/$side/outputs/speed_$TASK/results/${TASK}_$METHOD.json"); done
+for side in $SIDES; do  # the results files are committed beside the comparison, which reads them there
+  cp "$ROOT/$side/outputs/speed_$TASK/results/${TASK}_$METHOD.json" "$OUT/${TASK}_${METHOD}_$side.json"
+  results+=("$OUT/${TASK}_${METHOD}_$side.json")
+done
 .venv/bin/clsdp report compare --results "${results[@]}" --out "$OUT/${TASK}_$METHOD"
 for side in $SIDES; do
   echo "## $side"; cat "$ROOT/$side/outputs/speed_$TASK/results/timeline.txt"

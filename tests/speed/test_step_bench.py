@@ -46,6 +46,15 @@ def test_steps_today_and_a_baseline_side_by_side_by_phase(store: Path, tmp_path:
     assert step_row in table and result["baseline_commit"][:12] in table
 
 
+def test_parallel_workers_step_each_block_together(store: Path) -> None:
+    """Two workers (agents 0 and 1), as a task's trainings run side by side: both agents' steps are timed."""
+    result = bench_step(StepBenchArgs(dataset=store, method="wo_cls", override=TINY, steps=2, rounds=1, parallel=2))
+    assert result["parallel"] == 2 and result["sides"]["current"]["timed_steps"] == 4  # 1 round, 2 steps, 2 workers
+    assert "agents 0-1 side by side" in step_markdown({**result, "date": "d", "cpu": "c"})
+    with pytest.raises(StepBenchError, match="--parallel"):
+        bench_step(StepBenchArgs(dataset=store, parallel=0))
+
+
 def test_refuses_what_it_cannot_time(tmp_path: Path, store: Path) -> None:
     with pytest.raises(StepBenchError, match="--dataset .*no such folder"):
         bench_step(StepBenchArgs(dataset=tmp_path / "missing"))

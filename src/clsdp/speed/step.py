@@ -5,9 +5,12 @@ Each side is a worker process (`step_worker.py`) that builds one stage of one ag
 cache, whose build is timed), the loop's optimizer, schedule and EMA, one torch thread per
 process (how the benchmark trains each agent). With `--baseline REV` a second worker runs the same
 on the package of commit REV (`git archive` of its `src/`), and the two step in alternating blocks,
-the order flipped every round, so that a noisy machine slows both alike. Reported per side: the
-median seconds of every phase (data, forward, backward, optimizer, EMA) and of the whole step,
-samples per second, and the baseline / current ratios.
+the order flipped every round, so that a noisy machine slows both alike. `--parallel N` gives each
+side N workers (agents 0, 1, ... of the stage) that step their blocks at the same time, as the
+benchmark trains a task's agents side by side, one core each: what a cell's training sees, where
+one worker alone has the memory and caches to itself. Reported per side: the median seconds of
+every phase (data, forward, backward, optimizer, EMA) and of the whole step over its workers'
+steps, samples per second per worker, and the baseline / current ratios.
 """
 
 from __future__ import annotations
@@ -57,6 +60,8 @@ class StepBenchArgs:
     """Blocks per side, alternating; one more untimed block per side warms up first."""
     threads: int = 1
     """torch intra-op threads of each worker."""
+    parallel: int = 1
+    """Workers per side stepping at the same time: agents `agent`, `agent` + 1, ... (the store's team must have them)."""
     out: Path | None = None
     """Also write the JSON here, and its Markdown table beside it (`.md`), atomically."""
     json: bool = False
@@ -69,10 +74,10 @@ class StepBenchError(ValueError):
 class _Worker:
     """One side's worker process and its line protocol (see step_worker)."""
 
-    def __init__(self, name: str, src: Path, label: str, args: StepBenchArgs) -> None:
+    def __init__(self, name: str, src: Path, label: str, args: StepBenchArgs, agent: int) -> None:
         self.name = name
         spec = {"dataset": str(Path(args.dataset).resolve()), "method": args.method, "stage": args.stage,
-                "agent": args.agent, "preset": args.preset, "override": list(args.override), "threads": args.threads}
+                "agent": agent, "preset": args.preset, "override": list(args.override), "threads": args.threads}
         env = {**os.environ, "PYTHONPATH": str(src), "OMP_NUM_THREADS": str(args.threads)}
         self.process = subprocess.Popen([sys.executable, "-P", step_worker.__file__, json.dumps(spec)],
                                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
@@ -89,9 +94,11 @@ class _Worker:
             raise StepBenchError(f"the {self.name} worker ended (exit {code}) before answering {tag}; its error is above")
         return json.loads(line[len(tag) + 1:])
 
-    def block(self, steps: int) -> dict[str, list[float]]:
+    def start_block(self, steps: int) -> None:
         self.process.stdin.write(f"{steps}\n")
         self.process.stdin.flush()
+
+    def end_block(self) -> dict[str, list[float]]:
         return self._reply("BLOCK")
 
     def close(self) -> None:
@@ -99,6 +106,17 @@ class _Worker:
             self.process.stdin.write("\n")
             self.process.stdin.flush()
             self.process.wait()
+
+
+def _block(workers: list[_Worker], steps: int) -> dict[str, list[float]]:
+    """`steps` steps on every worker of a side at the same time; every worker's step seconds by phase."""
+    for worker in workers:
+        worker.start_block(steps)
+    times: dict[str, list[float]] = {p: [] for p in step_worker.PHASES}
+    for worker in workers:
+        for phase, values in worker.end_block().items():
+            times[phase].extend(values)
+    return times
 
 
 def export_tree(revision: str, into: Path) -> Path:
@@ -126,29 +144,32 @@ def bench_step(args: StepBenchArgs) -> dict[str, Any]:
     """Phase medians of `args.stage`'s training step, for today's package and `args.baseline`'s."""
     if not Path(args.dataset).is_dir():
         raise StepBenchError(f"--dataset {args.dataset}: no such folder (build one with `clsdp data build`)")
-    if args.steps < 1 or args.rounds < 1 or args.threads < 1:
-        raise StepBenchError("--steps, --rounds and --threads must be at least 1")
+    if min(args.steps, args.rounds, args.threads, args.parallel) < 1:
+        raise StepBenchError("--steps, --rounds, --threads and --parallel must be at least 1")
     with ExitStack() as stack:
         package = Path(SRC.name) / Path(__file__).parents[1].name
         sides = {"current": (SRC, f"{package} (this checkout)")}
         if args.baseline is not None:
             tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="clsdp-baseline-")))
             sides = {"baseline": (export_tree(args.baseline, tmp), f"{args.baseline}:{package}"), **sides}
-        workers = {}
+        workers: dict[str, list[_Worker]] = {}
         for name, (src, label) in sides.items():  # built one after the other: the prior-cache times do not overlap
-            workers[name] = _Worker(name, src, label, args)
-            stack.callback(workers[name].close)
+            workers[name] = []
+            for k in range(args.parallel):
+                workers[name].append(_Worker(name, src, label, args, args.agent + k))
+                stack.callback(workers[name][-1].close)
         times: dict[str, dict[str, list[float]]] = {name: {p: [] for p in step_worker.PHASES} for name in workers}
-        for worker in workers.values():
-            worker.block(args.steps)  # warm-up
+        for name in workers:
+            _block(workers[name], args.steps)  # warm-up
         for r in range(args.rounds):
             for name in (list(workers) if r % 2 == 0 else list(workers)[::-1]):
-                for phase, values in workers[name].block(args.steps).items():
+                for phase, values in _block(workers[name], args.steps).items():
                     times[name][phase].extend(values)
         result: dict[str, Any] = {
             "method": args.method, "stage": args.stage, "agent": args.agent, "dataset": str(args.dataset),
             "baseline_revision": args.baseline, "cpu_count": os.cpu_count(), "current_src_modified": _src_modified(),
-            "sides": {name: {**workers[name].built, **_summary(times[name], workers[name].built["batch_size"])}
+            "parallel": args.parallel,
+            "sides": {name: {**workers[name][0].built, **_summary(times[name], workers[name][0].built["batch_size"])}
                       for name in workers},
         }
     if args.baseline is not None:
@@ -173,6 +194,17 @@ def _resolve(revision: str) -> str:
                           check=True).stdout.strip()
 
 
+def _agents(result: dict[str, Any]) -> str:
+    parallel = result.get("parallel", 1)
+    first = result["agent"]
+    return f"agent {first}" if parallel == 1 else f"agents {first}-{first + parallel - 1} side by side"
+
+
+def _side_by_side(result: dict[str, Any]) -> str:
+    parallel = result.get("parallel", 1)
+    return "" if parallel == 1 else f", each block stepping the side's {parallel} workers at once (one thread each)"
+
+
 def step_markdown(result: dict[str, Any]) -> str:
     """The measurement (with its provenance) as a Markdown table: ms per phase of each side, and the ratios."""
     sides, ratio = result["sides"], result.get("speedup")
@@ -191,11 +223,11 @@ def step_markdown(result: dict[str, Any]) -> str:
     against = (f", against baseline commit `{result['baseline_commit'][:12]}`" if ratio else "")
     modified = " (with uncommitted changes to src/)" if result.get("current_src_modified") else ""
     return "\n".join([
-        f"# Training step by phase: {result['method']} {result['stage']}, agent {result['agent']}",
+        f"# Training step by phase: {result['method']} {result['stage']}, {_agents(result)}",
         "",
         f"`{result.get('command') or 'clsdp bench step'}` on commit `{(result.get('commit') or '?')[:12]}`{modified}"
         f"{against}; {result['dataset']}, batch {current['batch_size']}, median of {current['timed_steps']} timed "
-        f"steps per side in alternating blocks; {result.get('cpu', '?')}, {result['cpu_count']} CPUs, "
+        f"steps per side in alternating blocks{_side_by_side(result)}; {result.get('cpu', '?')}, {result['cpu_count']} CPUs, "
         f"{result.get('date', '?')}. Generated from the JSON beside this file.",
         "",
         *rows,
