@@ -72,11 +72,13 @@ def test_info_lists_both_dense_policy_variants_for_two_to_four_agents() -> None:
     assert get_method("dense_3d").parameter_breakdown(paper)["sizes"]["d_model"] == 512  # the paper code's width
 
 
-def test_info_lists_both_gaudp_lite_variants_for_two_to_four_agents() -> None:
+def test_info_lists_the_gaudp_lite_variants_for_two_to_four_agents() -> None:
     teams = info_report(InfoArgs(preset="cpu"))["cpu"]["teams"]
-    for method in ("gaudp_lite_global", "gaudp_lite_local"):
+    for method in ("gaudp_lite_global", "gaudp_lite_local", "gaudp_lite_shared"):
         counts = [teams[method][f"N={n}"]["trainable"] for n in (2, 3, 4)]
         assert 0 < counts[0] < counts[1] < counts[2] and teams[method]["N=2"]["frozen"] == 0
-    local = [teams["gaudp_lite_local"][f"N={n}"]["trainable"] for n in (2, 3, 4)]
-    assert local[1] * 2 == local[0] * 3  # N copies of one per-agent policy
+    for method in ("gaudp_lite_local", "gaudp_lite_shared"):
+        team = [teams[method][f"N={n}"]["trainable"] for n in (2, 3, 4)]
+        assert team[1] * 2 == team[0] * 3  # N copies of one per-agent policy
+    assert teams["gaudp_lite_local"]["N=2"]["trainable"] == teams["gaudp_lite_shared"]["N=2"]["trainable"]  # same layers
     assert teams["gaudp_lite_global"]["N=2"]["sizes"]["fused_channels"] == 32

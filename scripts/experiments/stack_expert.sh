@@ -8,7 +8,10 @@
 #   EXPERT=39592c0 TAG=cue bash scripts/experiments/stack_expert.sh [TASK]   (the hand-over on a visible cue)
 #   EXPERT=74468ef TAG=async bash scripts/experiments/stack_expert.sh        (arms on their own scripts)
 #   EXPERT=1a358fb TAG=dart DEMO_ARGS="--action-noise 0.01" BASELINE=async bash scripts/experiments/stack_expert.sh
-# TASK defaults to TwoRobotsStackCube. Writes outputs/stack_TAG/ (demos, dataset), docs/learning/stack_TAG/demos_manifest.json,
+#   EXPERT=74468ef TAG=async BASELINE=none SEEDS="0 1" bash scripts/experiments/stack_expert.sh ThreeRobotsStackCube
+# TASK defaults to TwoRobotsStackCube. BASELINE=none: no runs to pair with (a task's first test-bed runs); the
+# comparison then sets the trainings of TAG side by side. Writes outputs/stack_TAG/ (demos, dataset),
+# docs/learning/stack_TAG/demos_manifest.json (demos_manifest_TASK.json for another task),
 # docs/learning/state_only/TASK_TAG[_seed<s>]_* and docs/learning/stack_TAG/TASK.md. Resumable.
 # ~18 min of demos, then ~8 min a training seed on 2 idle cores.
 set -euo pipefail
@@ -23,12 +26,15 @@ source scripts/experiments/expert_data.sh
 mkdir -p "$OUT"
 read -r -a demo_args <<< "${DEMO_ARGS:-}"
 expert_data "$EXPERT" "outputs/stack_$TAG" "$TASK" "${demo_args[@]}"  # sets clsdp and data
-cp "outputs/stack_$TAG/demos/$TASK/manifest.json" "$OUT/demos_manifest.json"  # kept and failed demo seeds
+manifest=demos_manifest.json; [ "$TASK" = TwoRobotsStackCube ] || manifest=demos_manifest_$TASK.json
+cp "outputs/stack_$TAG/demos/$TASK/manifest.json" "$OUT/$manifest"  # kept and failed demo seeds
 results=()
 for seed in $SEEDS; do
   suffix=; [ "$seed" = 0 ] || suffix=_seed$seed
   CLSDP="${clsdp[*]}" DATA=$data TAG=_$TAG$suffix SEED=$seed SPLIT=val EPISODES=50 STEPS=4000 \
     bash scripts/experiments/state_only.sh "$TASK"
-  results+=(docs/learning/state_only/"$TASK"_{$BASELINE,$TAG}${suffix}_state_dp.json)
+  if [ "$BASELINE" = none ]; then results+=(docs/learning/state_only/"$TASK"_$TAG${suffix}_state_dp.json)
+  else results+=(docs/learning/state_only/"$TASK"_{$BASELINE,$TAG}${suffix}_state_dp.json); fi
 done
-.venv/bin/clsdp report compare --results "${results[@]}" --out "$OUT/$TASK" --arms 2
+arms=(--arms 2); [ "$BASELINE" = none ] && arms=()
+.venv/bin/clsdp report compare --results "${results[@]}" --out "$OUT/$TASK" "${arms[@]}"

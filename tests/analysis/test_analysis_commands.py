@@ -1,4 +1,4 @@
-"""`clsdp analyze attribution | attention | trace` end to end on a 1-step synthetic CLS-DP run."""
+"""`clsdp analyze attribution | attention | trace | latent-probe` end to end on a 1-step synthetic CLS-DP run."""
 
 from __future__ import annotations
 
@@ -6,14 +6,17 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
 from clsdp.analysis.attention_study import attention_masses
+from clsdp.analysis.latent_probe import probe_r2
 from clsdp.cli import main
 from clsdp.config import ExperimentConfig
 from clsdp.models.contextualizer import ContextualizerPrior
 from helpers.cli import FAST_TRAIN
+from helpers.demo_files import build_fake_store
 
 FAST = ["--synthetic", "--synthetic-samples", "4", "--steps", "1", *FAST_TRAIN]
 CAMERA = ["--camera-height", "32", "--camera-width", "32"]
@@ -114,3 +117,32 @@ def test_attention_masses_average_over_frames_and_phrasings(tiny_cfg: Experiment
     heads = tiny_cfg.contextualizer.n_heads
     assert masses.text_per_head.shape == masses.text_per_token.shape == (tiny_cfg.contextualizer.fusion_layers, heads)
     assert masses.image_per_token == pytest.approx((1 - masses.text_per_head) / 4)
+
+
+def test_a_latent_probe_scores_z_on_the_validation_episodes(run_root: Path, tmp_path: Path) -> None:
+    store = build_fake_store(tmp_path, steps=(20, 24, 22, 26), val_ratio=0.5)
+    out = tmp_path / "probe"
+    main(["analyze", "latent-probe", "--checkpoint", str(run_root), "--dataset", str(store), "--stride", "3",
+          "--out", str(out)])
+    result = json.loads((out / "latent_probe.json").read_text())
+    assert result["schema"] == "clsdp.latent_probe/1" and result["commit"] and len(result["agents"]) == 2
+    agent0 = result["agents"][0]
+    assert set(agent0["r2"]) == {"qpos of agent 1", "progress"}
+    assert set(agent0["r2"]["progress"]) == {"own_qpos", "z", "own_qpos+z"} and agent0["frames"]["val"] > 0
+    assert agent0["z_gain"]["progress"] == agent0["r2"]["progress"]["own_qpos+z"] - agent0["r2"]["progress"]["own_qpos"]
+    assert (out / "latent_probe.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_a_probe_finds_a_linear_signal_and_not_noise() -> None:
+    rng = np.random.default_rng(0)
+    x_train, x_val = rng.normal(size=(200, 4)), rng.normal(size=(100, 4))
+    signal = np.array([[1.0], [-2.0], [0.5], [0.0]])
+    r2 = probe_r2(x_train, x_train @ signal + 0.1 * rng.normal(size=(200, 1)), x_val, x_val @ signal)
+    noise = probe_r2(x_train, rng.normal(size=(200, 3)), x_val, rng.normal(size=(100, 3)))
+    assert r2 > 0.99 and noise < 0.05
+
+
+def test_a_store_without_validation_episodes_is_refused(run_root: Path, tmp_path: Path) -> None:
+    store = build_fake_store(tmp_path, val_ratio=0.0)
+    with pytest.raises(SystemExit, match="no validation episodes: build it with --val-ratio > 0"):
+        main(["analyze", "latent-probe", "--checkpoint", str(run_root), "--dataset", str(store), "--out", str(tmp_path / "p")])

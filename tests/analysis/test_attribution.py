@@ -68,7 +68,7 @@ def test_maps_have_the_image_shape_and_sum_to_the_output_difference(tiny_cfg: Ex
     assert again.target == result.target and (again.heat == result.heat).all()  # fixed noise: deterministic
 
 
-@pytest.mark.parametrize("method", ["dense_2d", "gaudp_lite_local"])
+@pytest.mark.parametrize("method", ["dense_2d", "gaudp_lite_shared"])
 def test_a_deterministic_or_all_views_method_is_attributed_from_its_data_view(tiny_cfg: ExperimentConfig,
                                                                                method: str) -> None:
     policy, spec = _policy(tiny_cfg, method)

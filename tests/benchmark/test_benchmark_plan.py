@@ -13,10 +13,10 @@ import pytest
 
 from clsdp.benchmark.checks import UNCHECKED_CONFIG
 from clsdp.benchmark.commands import benchmark_command
-from clsdp.benchmark.config import BenchmarkConfigError, load_config
+from clsdp.benchmark.config import BenchmarkConfigError, check_config, load_config
 from clsdp.benchmark.cost import CostModel, estimate_seconds
 from clsdp.benchmark.plan import CONFLICT, DONE, NOT_NEEDED, TODO, make_plan
-from clsdp.benchmark.runner import step_jobs, wave_threads
+from clsdp.benchmark.runner import step_jobs, wave_threads, write_report
 from clsdp.benchmark.steps import BenchmarkPaths, Step, geometry_methods
 from clsdp.benchmark.timeline import Timeline
 from clsdp.config import PRESETS, apply_overrides, to_dict
@@ -34,7 +34,7 @@ from clsdp.training.early_stop import STOP_RECORD
 from helpers.demo_files import write_demo_file
 
 REPO = Path(__file__).resolve().parents[2]
-BENCHMARK_METHODS = [name for name, spec in METHODS.items() if not spec.diagnostic]
+BENCHMARK_METHODS = [name for name, spec in METHODS.items() if not (spec.diagnostic or spec.ablation)]
 
 
 def _expected_ids(config) -> list[str]:
@@ -436,7 +436,8 @@ def test_the_joint_step_is_the_benchmarks_uninterrupted_dp_and_large_dp_attempts
 def test_the_eval_cost_is_the_benchmark_cells_median_per_executed_agent_step() -> None:
     """cost.py's eval constant: the six-task benchmark's evaluations up to 2026-12-19T00:46:47Z (the
     last of each cell), seconds over the results file's summed episode lengths x agents. The median
-    keeps it when a later run rewrites one cell's results file."""
+    keeps it when a later run rewrites one cell's results file, or when a cell is withdrawn (the
+    LiftBarrier Local GauDP-lite cell: docs/methods/gaudp_lite.md)."""
     results = REPO / "docs" / "results" / "benchmark_cpu"
     seconds: dict[str, float] = {}
     for line in (results / "timeline.txt").read_text().splitlines():
@@ -446,8 +447,11 @@ def test_the_eval_cost_is_the_benchmark_cells_median_per_executed_agent_step() -
     assert len(seconds) == 16
     per_step = []
     for cell, took in seconds.items():
-        data = json.loads((results / f"{cell.replace('/', '_')}.json").read_text())
-        per_step.append(took / (sum(e["length"] for e in data["episodes"]) * data["num_agents"]))
+        path = results / f"{cell.replace('/', '_')}.json"
+        if path.is_file():
+            data = json.loads(path.read_text())
+            per_step.append(took / (sum(e["length"] for e in data["episodes"]) * data["num_agents"]))
+    assert len(per_step) == 15
     assert CostModel().eval_agent_step == pytest.approx(statistics.median(per_step), rel=0.1)
 
 
@@ -556,3 +560,31 @@ def test_demos_with_dart_noise_are_recorded_with_it_and_others_are_a_conflict(tm
     (task_dir / "manifest.json").write_text(json.dumps({"demo_seeds": [0, 1], "camera_hw": [32, 32]}))  # clean
     status = make_plan(config, paths).status["LiftBarrier/demos"]
     assert status.state == CONFLICT and "recorded with action noise 0.0, the recipe asks 0.01" in status.detail
+
+
+def test_the_report_pools_the_further_trainings_it_names(tmp_path: Path) -> None:
+    """`report_training_seeds`: the benchmark's report reads its own results and each further training's
+    folder that exists (`--training-seed N` writes it), and pools a cell's trainings."""
+    config = dataclasses.replace(load_config("smoke"), report_training_seeds=(1, 2))
+    paths = BenchmarkPaths.of(config, tmp_path)
+    assert paths.report_inputs == [paths.results_dir]  # seed 1 and 2 not made yet
+    method = DEFAULT_METHOD
+    _fake_results(paths.results_file("LiftBarrier", method), "LiftBarrier", method, 1, trained_config={"stage2": {"seed": 0}})
+    further = BenchmarkPaths.of(config, tmp_path, training_seed=1)
+    assert further.report_inputs == [further.results_dir] and further.results_dir.name.endswith("_seed1")
+    _fake_results(further.results_file("LiftBarrier", method), "LiftBarrier", method, 1, trained_config={"stage2": {"seed": 1}})
+    assert paths.report_inputs == [paths.results_dir, further.results_dir]
+    assert make_plan(config, paths).status["report"].state == TODO
+    write_report(paths)
+    data = json.loads(paths.report.with_suffix(".json").read_text())
+    cell = data["table_ii"][0]["cells"]["LiftBarrier"]
+    assert cell["episodes"] == 2 and [t["training_seed"] for t in cell["trainings"]] == [0, 1]
+    assert str(further.results_dir) in data["command"]
+    assert make_plan(config, paths).status["report"].state == DONE
+
+
+def test_report_training_seeds_must_be_other_seeds() -> None:
+    config = load_config("smoke")
+    for bad in ((0,), (1, 1), (-1,)):
+        with pytest.raises(ValueError, match="report_training_seeds"):
+            check_config(dataclasses.replace(config, report_training_seeds=bad))

@@ -39,6 +39,8 @@ def test_zero_episodes_is_refused_before_loading(tmp_path: Path) -> None:
     (["--n-action-steps", "0"], "--n-action-steps must be >= 1, got 0"),
     (["--sampler", "ddim10"], "--sampler must be ddpm or ddim, got 'ddim10'"),
     (["--video-episodes", "5"], "--video-episodes [5] are not among this run's 2 episodes (0..1)"),  # was: IndexError
+    (["--perturb", "camera_black:agent=0"], "--perturb 'camera_black:agent=0': steps missing"),
+    (["--perturb", "camera_black:agent=2,start=1,steps=3"], "LiftBarrier has agents 0..1"),
 ])
 def test_values_that_would_run_something_else_are_refused_before_loading(argv: list[str], expected: str,
                                                                           tmp_path: Path) -> None:

@@ -338,6 +338,16 @@ def test_report_refuses_latent_analysis_results(tmp_path: Path, capsys: pytest.C
     assert not (tmp_path / "out.md").exists()
 
 
+def test_report_refuses_perturbed_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = _results("LiftBarrier", "clsdp", 1, 2)
+    fault = "camera_black:agent=1,start=60,steps=40"
+    _write(tmp_path / "r" / "a.json", {**data, "config": {**data["config"], "perturb": fault}})
+    with pytest.raises(SystemExit):
+        run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    assert f"a.json: evaluated with --perturb {fault!r}, a robustness analysis" in capsys.readouterr().err
+    assert not (tmp_path / "out.md").exists()
+
+
 def test_report_has_the_original_check_and_progress(results_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "report"
     run(["--results", str(results_dir), "--out", str(out)])
@@ -426,3 +436,51 @@ def test_a_complete_report_has_no_provenance_section(results_dir: Path, tmp_path
     run(["--results", str(results_dir), "--out", str(tmp_path / "out")])
     assert "provenance" not in (tmp_path / "out.md").read_text().lower()
     assert "incomplete_provenance" not in json.loads((tmp_path / "out.json").read_text())
+
+
+def _training(task: str, method: str, solved: set[int], seed: int, n: int = 10) -> dict:
+    """One training (training seed `seed`) of a cell solving the episodes `solved` (indices)."""
+    data = _results(task, method, 0, n)
+    data["trained_config"] = {"stage2": {"seed": seed}}
+    data["checkpoint"] = f"runs/{method}_seed{seed}/{task}"
+    for i, episode in enumerate(data["episodes"]):
+        episode.update(success_once=i in solved, success_at_end=i in solved, success_original_once=i in solved,
+                       first_steps={"both_reached": 10, **({"success": 50} if i in solved else {})})
+    return data
+
+
+def test_a_cell_of_two_trainings_pools_them_and_pairs_training_with_training(tmp_path: Path) -> None:
+    r = tmp_path / "r"
+    _write(r / "seed0" / "clsdp.json", _training("LiftBarrier", "clsdp", set(range(8)), 0))
+    _write(r / "seed1" / "clsdp.json", _training("LiftBarrier", "clsdp", set(range(6)), 1))
+    _write(r / "seed0" / "dp.json", _training("LiftBarrier", "dp", {0, 1, 8}, 0))
+    _write(r / "seed1" / "dp.json", _training("LiftBarrier", "dp", {0, 9}, 1))
+    run(["--results", str(r), "--out", str(tmp_path / "out")])
+    data = json.loads((tmp_path / "out.json").read_text())
+    cell = next(row for row in data["table_ii"] if row["method"] == "clsdp")["cells"]["LiftBarrier"]
+    assert (cell["successes"], cell["episodes"], cell["percent"]) == (14, 20, 70.0)  # the mean of 80 and 60
+    assert [(t["training_seed"], t["successes"]) for t in cell["trainings"]] == [(0, 8), (1, 6)]
+    (pair,) = data["paired"]
+    # seed 0: only CLS-DP 2-7 (6), only DP 8 (1); seed 1: only CLS-DP 1-5 (5), only DP 9 (1)
+    assert (pair["only_reference"], pair["only_method"], pair["trainings"]) == (11, 2, 2)
+    assert pair["p_value"] == pytest.approx(0.0224609375)  # exact McNemar, 2 of 13 discordant
+    md = (tmp_path / "out.md").read_text()
+    assert "| CLS-DP (ours) | 70.0 [48.1, 85.5] (80 / 60) |" in md
+    assert "- Episodes per training: 10; trainings per cell: 2." in md
+    progress = next(p for p in data["progress"] if p["method_label"] == "CLS-DP (ours)")
+    assert {c["name"]: c["episodes"] for c in progress["conditions"]}["success"] == 20  # both trainings' episodes
+
+
+@pytest.mark.parametrize(("second", "says"), [
+    (lambda: _training("LiftBarrier", "clsdp", {0}, 0), "a second result for (LiftBarrier, clsdp) with training seed 0"),
+    (lambda: {**_training("LiftBarrier", "clsdp", {0}, 1), "episodes": _training("LiftBarrier", "clsdp", {0}, 1, n=8)["episodes"]},
+     "evaluated on other seeds than"),
+])
+def test_two_files_of_one_training_or_trainings_on_other_seeds_are_refused(second, says: str, tmp_path: Path,
+                                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    _write(tmp_path / "r" / "a.json", _training("LiftBarrier", "clsdp", {0}, 0))
+    _write(tmp_path / "r" / "b.json", second())
+    with pytest.raises(SystemExit):
+        run(["--results", str(tmp_path / "r"), "--out", str(tmp_path / "out")])
+    assert says in capsys.readouterr().err
+    assert not (tmp_path / "out.md").exists()

@@ -27,6 +27,7 @@ from clsdp.constants import (
 from clsdp.data.build import BuildConfig, build_dataset
 from clsdp.envs.episode import reset_episode
 from clsdp.envs.make import make_env
+from clsdp.evaluation.perturbations import Perturbation, PerturbedTeam
 from clsdp.evaluation.rollout import RolloutSettings, evaluate, run_episode
 from clsdp.experts.demos import DemoConfig, demo_path
 from clsdp.methods.team import DecentralizedTeam, to_policy_image
@@ -157,6 +158,23 @@ def test_skipping_the_renders_no_policy_reads_changes_no_action(tiny_run: Path) 
     assert lazy == eager
     for a, b in zip(eager_actions, lazy_actions, strict=True):
         assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_a_black_camera_reaches_only_its_own_agents_policy(tiny_run: Path) -> None:
+    """Agent 1's camera black from the start: agent 1's first chunk changes, agent 0's does not (its
+    policy reads its own camera only, and the physics is the same until agent 1's actions differ)."""
+    env = StepLog(make_env("LiftBarrier", obs_mode="rgb", camera_size=CAMERA, global_camera=False))
+    settings = RolloutSettings(task="LiftBarrier", make_team=None, camera_hw=CAMERA, max_steps=6)
+    runs = []
+    for fault in (None, Perturbation("camera_black", agent=1, start=0, steps=6)):
+        team = TeamLoader(tiny_run, "clsdp", 2)()
+        env.actions = []
+        run_episode(env, team if fault is None else PerturbedTeam(team, fault), settings, eval_seeds(1)[0])
+        runs.append(env.actions)
+    env.close()
+    clean, black = runs
+    assert all(np.array_equal(a["panda-0"], b["panda-0"]) for a, b in zip(clean, black, strict=True))
+    assert not np.allclose(clean[0]["panda-1"], black[0]["panda-1"])
 
 
 def _demo_actions(demos: tuple[DemoConfig, dict]) -> dict[str, np.ndarray]:

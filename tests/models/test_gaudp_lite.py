@@ -1,5 +1,6 @@
-"""GauDP-lite's models on synthetic all-view batches: loss, gradients, sampling shapes, deployment
-windows; and, on the real LiftBarrier geometry store, how much agent 0's fused view reads agent 1's camera."""
+"""GauDP-lite's models on synthetic batches: loss, gradients, sampling shapes, deployment windows, what
+each variant reads (Local its own camera only); and, on the real LiftBarrier geometry store, how much
+the shared-field variant's fused view of agent 0 reads agent 1's camera."""
 
 import dataclasses
 from pathlib import Path
@@ -21,7 +22,13 @@ from clsdp.constants import (
 )
 from clsdp.methods import get_method
 from clsdp.models.centralized import joint_normalizer_dims
-from clsdp.models.gaudp_lite import GAUDP_OBS_KEYS, GauDPLitePolicy, GlobalGauDPLite, LocalGauDPLite
+from clsdp.models.gaudp_lite import (
+    GAUDP_OBS_KEYS,
+    GauDPLitePolicy,
+    GlobalGauDPLite,
+    LocalGauDPLite,
+    SharedFieldGauDPLite,
+)
 from clsdp.models.gaussian_splat import Gaussians, scale_intrinsics, splat
 from clsdp.normalizer import Normalizer
 from clsdp.training.data import open_training_data
@@ -74,9 +81,30 @@ def test_global_gaudp_lite_trains_every_module_and_samples_the_joint_chunk(exper
     assert a.shape == (B, expert.dims.horizon, N * expert.dims.action_dim) and torch.allclose(a, b)
 
 
-def test_local_gaudp_lite_reads_the_other_agents_camera_through_the_gaussians(expert: ActionExpertConfig) -> None:
+def _own(batch: dict, agent: int) -> dict:
+    """Agent `agent`'s own window of an all-view batch (its camera, depth, K, pose and qpos)."""
+    return {**{k: batch[k][:, agent] for k in GAUDP_OBS_KEYS}, ACTION: batch[ACTION], ACTION_IS_PAD: batch[ACTION_IS_PAD]}
+
+
+def test_local_gaudp_lite_reads_its_own_camera_only(expert: ActionExpertConfig) -> None:
+    """Trained on an agent's own window, every module gets a gradient; the policy's action depends on its
+    own image, and an all-view batch (another agent's camera) is refused."""
     torch.manual_seed(0)
     model = LocalGauDPLite(expert, GAUSSIANS, Normalizer.identity(expert.dims.normalizer_dims()))
+    batch = _batch(expert.dims, expert.dims.action_dim, torch.Generator().manual_seed(1))
+    own = _own(batch, 0)
+    own[OBS_IMAGE].requires_grad_(True)
+    model.compute_loss(own).backward()
+    assert own[OBS_IMAGE].grad.abs().sum() > 0
+    assert all(p.grad is not None for p in model.parameters())
+    assert len(model.fusion) == 1
+    with pytest.raises(ValueError, match="reads an agent's own window"):
+        model.compute_loss(batch)
+
+
+def test_shared_field_gaudp_lite_reads_the_other_agents_camera_through_the_gaussians(expert: ActionExpertConfig) -> None:
+    torch.manual_seed(0)
+    model = SharedFieldGauDPLite(expert, GAUSSIANS, Normalizer.identity(expert.dims.normalizer_dims()))
     batch = _batch(expert.dims, expert.dims.action_dim, torch.Generator().manual_seed(1))
     batch[OBS_IMAGE].requires_grad_(True)
     model.compute_loss(batch).backward()
@@ -87,31 +115,36 @@ def test_local_gaudp_lite_reads_the_other_agents_camera_through_the_gaussians(ex
         assert model.generate_actions(batch).shape == (B, expert.dims.horizon, expert.dims.action_dim)
 
 
-def test_the_policy_acts_from_per_step_views_of_every_agent(expert: ActionExpertConfig) -> None:
+def test_the_policies_act_from_per_step_views(expert: ActionExpertConfig) -> None:
+    """Global and shared-field from every agent's view at each step (B, N, ...), Local from its own (B, ...)."""
     dims = expert.dims
+    own_normalizer = Normalizer.identity(dims.normalizer_dims())
     policies = {
         "global": GauDPLitePolicy(GlobalGauDPLite(expert, GAUSSIANS, Normalizer.identity(joint_normalizer_dims(expert)))),
-        "local": GauDPLitePolicy(LocalGauDPLite(expert, GAUSSIANS, Normalizer.identity(dims.normalizer_dims()))),
+        "shared": GauDPLitePolicy(SharedFieldGauDPLite(expert, GAUSSIANS, own_normalizer)),
+        "local": GauDPLitePolicy(LocalGauDPLite(expert, GAUSSIANS, own_normalizer)),
     }
     batch = _batch(dims, dims.action_dim, torch.Generator().manual_seed(2))
     step = {k: batch[k][:, :, -1] for k in (OBS_IMAGE, OBS_DEPTH, OBS_STATE)}  # (B, N, ...)
     step.update({k: batch[k] for k in (OBS_CAMERA_INTRINSIC, OBS_CAMERA_POSE, AGENT_ID)})
+    own_step = {k: v[:, 0] for k, v in step.items() if k != AGENT_ID}  # agent 0's own view (B, ...)
+    assert policies["local"].observation_keys == GAUDP_OBS_KEYS
     for name, policy in policies.items():
         assert set(GAUDP_OBS_KEYS) <= set(policy.observation_keys)
         policy.reset()
-        action = policy.select_action(step, torch.Generator().manual_seed(0))
+        action = policy.select_action(own_step if name == "local" else step, torch.Generator().manual_seed(0))
         assert action.shape == (B, N * dims.action_dim if name == "global" else dims.action_dim)
 
 
 def _liftbarrier_batch(store: Path, dims) -> dict:
     """Ten training windows of the real store, spread over the episode, with agent 0's action (B = 10)."""
-    spec = get_method("gaudp_lite_local")
+    spec = get_method("gaudp_lite_shared")
     train = open_training_data(store, spec.data_view, 0, dims, observation_keys=spec.dataset_keys).train
     samples = [train[i] for i in range(0, len(train), len(train) // 10)][:10]
     return {k: torch.stack([x[k] for x in samples]) for k, v in samples[0].items() if torch.is_tensor(v)}
 
 
-def test_local_gaudp_lite_fused_view_of_agent_0_reads_agent_1s_image(
+def test_shared_field_fused_view_of_agent_0_reads_agent_1s_image(
     expert: ActionExpertConfig, liftbarrier_geometry_store: GeometryStore
 ) -> None:
     """The same noise image in place of agent 1's view moves agent 0's fused features (mean abs) by
@@ -120,7 +153,7 @@ def test_local_gaudp_lite_fused_view_of_agent_0_reads_agent_1s_image(
     its local map, and agent 1 sees only part of agent 0's scene (the two head cameras face each
     other across the barrier), so the ratio stays far below 1."""
     torch.manual_seed(0)
-    model = LocalGauDPLite(expert, GAUSSIANS, Normalizer.identity(expert.dims.normalizer_dims())).eval()
+    model = SharedFieldGauDPLite(expert, GAUSSIANS, Normalizer.identity(expert.dims.normalizer_dims())).eval()
     batch = _liftbarrier_batch(liftbarrier_geometry_store.store, expert.dims)
     noise = torch.rand(batch[OBS_IMAGE][:, 0].shape, generator=torch.Generator().manual_seed(0))  # (B, L, 3, s, s)
     with torch.no_grad():
@@ -143,7 +176,7 @@ def test_most_of_agent_1s_gaussians_in_agent_0s_view_reach_its_splat(
     (measured; 81 % at two), 5.4 % with a hard z-buffer, where agent 0's own Gaussians of the same
     surfaces hide them."""
     torch.manual_seed(0)
-    model = LocalGauDPLite(expert, GAUSSIANS, Normalizer.identity(expert.dims.normalizer_dims())).eval()
+    model = SharedFieldGauDPLite(expert, GAUSSIANS, Normalizer.identity(expert.dims.normalizer_dims())).eval()
     batch = _liftbarrier_batch(liftbarrier_geometry_store.store, expert.dims)
     views = [batch[k][:, :, -1] for k in (OBS_IMAGE, OBS_DEPTH)]  # (B, N, c, s, s) the last frame
     intrinsic, pose = batch[OBS_CAMERA_INTRINSIC], batch[OBS_CAMERA_POSE]  # (B, N, k, k)

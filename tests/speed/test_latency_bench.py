@@ -25,7 +25,7 @@ def test_latency_bench_reports_both_methods_per_agent_count(tiny_cfg: Experiment
     assert set(out["per_agent_ratio_N3_over_N2"]) == {"clsdp", "dp"}
 
 
-@pytest.mark.parametrize("method", ["dense_2d", "dp3_xyz", "gaudp_lite_local"])
+@pytest.mark.parametrize("method", ["dense_2d", "dp3_xyz", "gaudp_lite_local", "gaudp_lite_shared"])
 def test_latency_bench_times_every_key_a_policy_reads(tiny_cfg: ExperimentConfig, method: str) -> None:
     spec = get_method(method)
     out = run_latency(agents=(2,), sampler="ddim", steps=2, repeats=1, warmup=0, config=tiny_cfg, methods=(method,))
@@ -42,11 +42,15 @@ def test_synthetic_windows_are_laid_out_as_the_team_hands_them_over(tiny_cfg: Ex
     assert set(window) == set(dp3.observation_keys)
     assert window[OBS_GLOBAL_POINT_CLOUD].shape == (1, d.history, POINT_CLOUD_POINTS, 6)
     assert window[OBS_STATE].shape == (1, d.history, 3, d.state_dim)
-    spec = get_method("gaudp_lite_local")
-    local = untrained_policy(spec, tiny_cfg.with_dims(num_agents=3), "ddim", 2)
-    window = synthetic_window(spec, local, d)
+    spec = get_method("gaudp_lite_shared")
+    shared = untrained_policy(spec, tiny_cfg.with_dims(num_agents=3), "ddim", 2)
+    window = synthetic_window(spec, shared, d)
     assert window[OBS_DEPTH].shape == (1, d.history, 3, 1, d.image_size, d.image_size)
     assert window[OBS_CAMERA_POSE].shape == (1, d.history, 3, 4, 4) and window[AGENT_ID].shape == (1, d.history)
+    spec = get_method("gaudp_lite_local")
+    window = synthetic_window(spec, untrained_policy(spec, tiny_cfg.with_dims(num_agents=3), "ddim", 2), d)
+    assert window[OBS_DEPTH].shape == (1, d.history, 1, d.image_size, d.image_size)  # its own camera only
+    assert window[OBS_CAMERA_POSE].shape == (1, d.history, 4, 4) and AGENT_ID not in window
 
 
 def test_bench_train_prints_json(capsys: pytest.CaptureFixture[str]) -> None:

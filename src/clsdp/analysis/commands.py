@@ -1,4 +1,4 @@
-"""`clsdp analyze attribution | attention | trace`: thin tyro layers over the analysis studies."""
+"""`clsdp analyze attribution | attention | trace | latent-probe`: thin tyro layers over the analysis studies."""
 
 from __future__ import annotations
 
@@ -37,3 +37,10 @@ def trace_command(argv: list[str]) -> None:
     from clsdp.analysis.trace_study import TraceArgs, run_trace
 
     _run("trace", TraceArgs, run_trace, argv)
+
+
+def latent_probe_command(argv: list[str]) -> None:
+    """Linear probes from an agent's own qpos and its latent z to the other agents' state."""
+    from clsdp.analysis.latent_probe import LatentProbeArgs, run_latent_probe
+
+    _run("latent-probe", LatentProbeArgs, run_latent_probe, argv)

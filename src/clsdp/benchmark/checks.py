@@ -307,14 +307,14 @@ def report_command(paths: BenchmarkPaths) -> str:
     """The `clsdp report` command line the benchmark's report records (and reproduces it). A benchmark's
     folder gathers cells over many commits, so its report lists the cells made before results recorded
     their whole provenance (`--allow-incomplete`) instead of refusing them; the cells it makes are complete."""
-    return report_command_line([paths.results_dir], paths.report, allow_incomplete=True)
+    return report_command_line(paths.report_inputs, paths.report, allow_incomplete=True)
 
 
 def expected_report(paths: BenchmarkPaths) -> dict[str, str] | None:
-    """The markdown and JSON `make_report` would write from the results folder now (None: no results)."""
+    """The markdown and JSON `make_report` would write from the results folders now (None: no results)."""
     if not paths.results_dir.is_dir():
         return None
-    loaded = load_results_files([paths.results_dir])
+    loaded = load_results_files(paths.report_inputs)
     if not loaded:
         return None
     report, command = build_report(loaded, allow_incomplete=True), report_command(paths)

@@ -11,6 +11,7 @@ a reviewed, committed file rather than a command line:
       "methods": "all",                # or a list of method names (registry order is kept)
       "workers": 2,                    # demo and evaluation workers; per-agent trainings side by side
       "camera_size": 128,              # square head cameras of the demos and the evaluation
+      "report_training_seeds": [1],    # optional: the report pools the trainings of --training-seed 1
       "tasks": [
         {"task": "LiftBarrier", "demos": 100, "image_size": 64, "val_ratio": 0.1,
          "stage1": {"steps": 2000, "eval_every": 250},   # the stage before the deployed policy
@@ -28,8 +29,8 @@ number of trials on that task, or the config is refused:
         "tuning": [{"method": "clsdp", "trials": ["variants/PlaceFood_latent_unshifted"],
                     "overrides": ["action_expert.latent_image_shift=0"]}, ...]
 
-`"methods": "all"` is every registered method that is not a diagnostic (`MethodSpec.diagnostic`),
-so a baseline registered later joins the benchmark. `stage1` / `stage2` name the `TrainConfig` a
+`"methods": "all"` is every registered method that is neither a diagnostic (`MethodSpec.diagnostic`)
+nor an ablation (`MethodSpec.ablation`), so a baseline registered later joins the benchmark. `stage1` / `stage2` name the `TrainConfig` a
 stage trains with (`MethodSpec.train_field`): a one-stage method uses `stage2` only. Fields left
 out of a stage recipe (`eval_every`, `checkpoint_every`) keep the preset's. Relative paths
 (`output_root`, `results_dir`, `report`) are resolved against the `--root` folder (default: the
@@ -160,6 +161,9 @@ class BenchmarkConfig:
     camera_size: int = 128
     seed: int = 0
     """Training seed of every run."""
+    report_training_seeds: tuple[int, ...] = ()
+    """Further trainings (`clsdp benchmark --training-seed N`) whose results the benchmark's own report
+    pools with its cells, training seed by training seed (the clean table's two trainings a cell)."""
     video_episodes: tuple[int, ...] = ()
     """Evaluation episodes saved as mp4 beside each results file."""
     output_root: str = ""
@@ -188,7 +192,8 @@ class BenchmarkConfig:
     def method_specs(self) -> list[MethodSpec]:
         """The benchmark's methods, in registry order."""
         names = set(self.methods) if self.methods is not None else None
-        return [s for s in METHODS.values() if (names is None and not s.diagnostic) or (names and s.name in names)]
+        return [s for s in METHODS.values()
+                if (names is None and not (s.diagnostic or s.ablation)) or (names and s.name in names)]
 
     def recipe(self, task: str) -> TaskRecipe:
         name = task_spec(task).name
@@ -342,6 +347,10 @@ def check_config(config: BenchmarkConfig) -> None:
                              f"{source.camera_size} cameras, this one asks {config.camera_size}")
     if config.seed_split not in ("eval", "val"):
         raise ValueError(f"seed_split: {config.seed_split!r} is not 'eval' or 'val' (demo seeds are a diagnostic)")
+    further = config.report_training_seeds
+    if len(set(further)) != len(further) or config.seed in further or any(s < 0 for s in further):
+        raise ValueError(f"report_training_seeds: {list(further)} must be distinct seeds >= 0 other than the "
+                         f"benchmark's own seed {config.seed}")
     if any(e < 0 for e in config.video_episodes):
         raise ValueError("video_episodes: episode indices must be >= 0")
     seen: set[str] = set()

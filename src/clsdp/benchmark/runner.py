@@ -250,7 +250,7 @@ def record_provenance(path: Path, command: str, config: BenchmarkConfig, recipe:
 
 def write_report(paths: BenchmarkPaths) -> None:
     try:
-        make_report([paths.results_dir], paths.report, command=report_command(paths), allow_incomplete=True)
+        make_report(paths.report_inputs, paths.report, command=report_command(paths), allow_incomplete=True)
     except (ReportError, ResultsFileError) as error:
         raise BenchmarkError(f"report: {error}") from None
 

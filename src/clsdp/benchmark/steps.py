@@ -41,6 +41,8 @@ class BenchmarkPaths:
     """"" for the config's training seed; "_seed<N>" for a further training (`of(..., training_seed=N)`)."""
     demos_root: Path | None = None
     """Where the demos are when they come from another benchmark (`demos_from`); None: <output_root>/demos."""
+    further_results: tuple[Path, ...] = ()
+    """The results folders of the further trainings the report pools (`report_training_seeds`)."""
 
     @classmethod
     def of(cls, config: BenchmarkConfig, root: Path = Path("."), training_seed: int | None = None) -> BenchmarkPaths:
@@ -50,8 +52,14 @@ class BenchmarkPaths:
         suffix = "" if training_seed is None or training_seed == config.seed else f"_seed{training_seed}"
         root = Path(root)
         demos_root = root / load_config(config.demos_from).output_root / "demos" if config.demos_from else None
+        further = () if suffix else tuple(root / f"{config.results_dir}_seed{n}" for n in config.report_training_seeds)
         return cls(root / config.output_root, root / f"{config.results_dir}{suffix}", root / f"{config.report}{suffix}",
-                   suffix, demos_root)
+                   suffix, demos_root, further)
+
+    @property
+    def report_inputs(self) -> list[Path]:
+        """The results folders the report reads: this training's, then each further one that exists."""
+        return [self.results_dir, *(p for p in self.further_results if p.is_dir())]
 
     @property
     def demos_out(self) -> Path:

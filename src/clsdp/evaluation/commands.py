@@ -1,11 +1,13 @@
-"""`clsdp eval`, `clsdp report`, `clsdp report seeds` and `clsdp report compare`: thin tyro layers over
-`evaluate.run_evaluation`, `report.make_report`, `seed_study.make_seed_study` and `comparison.make_comparison`.
+"""`clsdp eval`, `clsdp report`, `clsdp report seeds`, `clsdp report compare` and `clsdp report robustness`:
+thin tyro layers over `evaluate.run_evaluation`, `report.make_report`, `seed_study.make_seed_study`,
+`comparison.make_comparison` and `robustness.make_robustness_report`.
 
     clsdp eval --task LiftBarrier --method clsdp --checkpoint runs/lift --episodes 100 --workers 2 \
         --out results/LiftBarrier_clsdp.json --video-episodes 0 1
     clsdp report --results results/ --out docs/results/report
     clsdp report seeds --results results/ results_seed1/ --out docs/results/seed_study
     clsdp report compare --results results/LiftBarrier_clsdp.json analysis/LiftBarrier_clsdp_z0.json --out cmp
+    clsdp report robustness --results robustness/LiftBarrier --out robustness/LiftBarrier
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from clsdp.evaluation.comparison import ComparisonArgs, make_comparison
 from clsdp.evaluation.evaluate import EvalArgs, run_evaluation
 from clsdp.evaluation.report import ReportArgs, ReportError, make_report, report_command_line
 from clsdp.evaluation.results import ResultsFileError
+from clsdp.evaluation.robustness import RobustnessArgs, make_robustness_report
 from clsdp.evaluation.seed_study import SeedStudyArgs, make_seed_study
 from clsdp.provenance import PROGRAM
 from clsdp.workers import WorkerStartError
@@ -83,3 +86,12 @@ def comparison_command(argv: list[str]) -> None:
     with _report_errors("clsdp report compare"):
         comparison = make_comparison(args.results, args.out, command, args.common_seeds, args.arms)
     print(f"{comparison.task}: {len(comparison.rows)} runs -> {args.out}.md, {args.out}.json")
+
+
+def robustness_command(argv: list[str]) -> None:
+    """Success against the size of one agent's fault, per method, on one task."""
+    args = tyro.cli(RobustnessArgs, args=argv, prog="clsdp report robustness")
+    command = shlex.join([PROGRAM, "report", "robustness", "--results", *map(str, args.results), "--out", str(args.out)])
+    with _report_errors("clsdp report robustness"):
+        curves = make_robustness_report(args.results, args.out, command)
+    print(f"{len(curves)} curves -> {args.out}.md, {args.out}.json, {args.out}.png")

@@ -42,7 +42,7 @@ from clsdp.evaluation.results import EvalResults, load_results_files
 
 SCHEMA = "clsdp.comparison/1"
 DEPLOYMENT_DEFAULTS: dict[str, object] = {"latent_from": "sample", "seed_split": "eval", "sampler": None,
-                                          "num_inference_steps": None, "n_action_steps": None}
+                                          "num_inference_steps": None, "n_action_steps": None, "perturb": None}
 """Evaluation settings a row's name shows when a file's config sets them otherwise."""
 MISSING = "–"
 

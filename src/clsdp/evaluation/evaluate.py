@@ -24,6 +24,7 @@ from pathlib import Path
 
 from clsdp.envs.registry import TaskSpec, task_spec
 from clsdp.evaluation.journal import EvalJournal, journal_path, weights_identity
+from clsdp.evaluation.perturbations import Perturbation, parse_perturbation
 from clsdp.evaluation.results import Episode, EvalResults, Parameters, save_results
 from clsdp.evaluation.rollout import RolloutSettings, evaluate
 from clsdp.locks import writing
@@ -70,6 +71,10 @@ class EvalArgs:
     """Indices (into this run's seeds) of the episodes to save as mp4."""
     overwrite: bool = False
     """Replace an existing results file at --out (without it, one is refused, as `clsdp data build` does)."""
+    perturb: str | None = None
+    """One agent's fault, `KIND:agent=I,start=S,steps=K` with KIND camera_black, camera_frozen, action_delay
+    or agent_stop (`clsdp.evaluation.perturbations`): a robustness analysis, which `clsdp report` keeps out of
+    its tables."""
 
 
 def eval_command_line(args: EvalArgs) -> str:
@@ -94,6 +99,7 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     """Evaluate and write the results file; return (path, results)."""
     _check_args(args)
     spec = task_spec(args.task)
+    perturbation = _perturbation(args.perturb, spec)
     method = get_method(args.method)
     loader = TeamLoader(args.checkpoint, method.name, spec.num_agents,
                         DeploySettings(args.sampler, args.num_inference_steps, args.latent_from, args.n_action_steps))
@@ -101,11 +107,11 @@ def run_evaluation(args: EvalArgs) -> tuple[Path, EvalResults]:
     instruction_split = args.instruction_split or ("train" if args.seed_split == "demo" else "heldout")
     out = args.out or Path("results") / f"{spec.name}_{args.method}.json"
     with writing(out):  # one evaluation per results file (and its journal) at a time
-        return _evaluate(args, spec, method, loader, seeds, instruction_split, out)
+        return _evaluate(args, spec, method, loader, seeds, instruction_split, out, perturbation)
 
 
 def _evaluate(args: EvalArgs, spec: TaskSpec, method: MethodSpec, loader: TeamLoader, seeds: list[int],
-              instruction_split: str, out: Path) -> tuple[Path, EvalResults]:
+              instruction_split: str, out: Path, perturbation: Perturbation | None) -> tuple[Path, EvalResults]:
     if out.exists() and not args.overwrite:
         raise ValueError(f"{out} exists (an earlier evaluation's results): --overwrite to replace it, or another --out")
     settings = RolloutSettings(
@@ -113,6 +119,7 @@ def _evaluate(args: EvalArgs, spec: TaskSpec, method: MethodSpec, loader: TeamLo
         instruction_split=instruction_split, max_steps=args.max_steps,
         video_dir=out.parent / "videos" / out.stem if args.video_episodes else None,
         video_seeds=tuple(seeds[i] for i in args.video_episodes),
+        perturbation=perturbation,
     )
     check_task(args.checkpoint, method, spec.num_agents, spec.name)
     check_camera(args.checkpoint, method, spec.num_agents, (args.camera_height, args.camera_width))
@@ -147,6 +154,16 @@ def _check_args(args: EvalArgs) -> None:
     outside = [i for i in args.video_episodes if not 0 <= i < args.episodes]
     if outside:
         raise ValueError(f"--video-episodes {outside} are not among this run's {args.episodes} episodes (0..{args.episodes - 1})")
+
+
+def _perturbation(text: str | None, spec: TaskSpec) -> Perturbation | None:
+    """`--perturb`'s fault, refused here when it names an agent the task does not have."""
+    if text is None:
+        return None
+    perturbation = parse_perturbation(text)
+    if perturbation.agent >= spec.num_agents:
+        raise ValueError(f"--perturb {text!r}: {spec.name} has agents 0..{spec.num_agents - 1}")
+    return perturbation
 
 
 def _episodes_resuming(journal: EvalJournal, settings: RolloutSettings, seeds: list[int], workers: int) -> list[Episode]:

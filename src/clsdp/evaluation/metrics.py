@@ -79,6 +79,19 @@ def paired_outcome(first: Sequence[Episode], second: Sequence[Episode],
     return PairedOutcome(only_first, only_second, outcomes.count((True, True)), float(p_value))
 
 
+def pooled_paired_outcome(pairs: Sequence[tuple[Sequence[Episode], Sequence[Episode]]],
+                          key: SuccessKey = "success_once") -> PairedOutcome:
+    """Several trainings paired seed by seed (each with the other side's of the same training seed): the
+    discordant and concordant seeds summed over the pairs, and the exact McNemar test on the sums (it treats
+    the trainings' episodes as independent pairs)."""
+    outcomes = [paired_outcome(first, second, key) for first, second in pairs]
+    if len(outcomes) == 1:
+        return outcomes[0]
+    only_first, only_second = sum(o.only_first for o in outcomes), sum(o.only_second for o in outcomes)
+    p_value = binomtest(only_first, only_first + only_second).pvalue if only_first + only_second else 1.0
+    return PairedOutcome(only_first, only_second, sum(o.both for o in outcomes), float(p_value))
+
+
 def holm_adjusted(p_values: Sequence[float]) -> list[float]:
     """Holm's step-down adjusted p-values, in the input's order: those below alpha are the hypotheses the
     procedure rejects with a family-wise error rate of at most alpha over all of them."""

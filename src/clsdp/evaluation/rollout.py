@@ -15,7 +15,8 @@ reports no `success_original` is refused at reset rather than read as 0 %. Each
 episode starts from a rebuilt scene (`reset_episode`: a reused PhysX scene remembers earlier
 episodes' contacts), diffusion noise comes from one generator per agent seeded by (seed, agent),
 and each worker runs one thread, so results depend only on the seeds, not on the worker count
-or on which episodes a worker ran before. Each
+or on which episodes a worker ran before. A `Perturbation` (`clsdp eval --perturb`) wraps the
+team so that one agent's camera or actions fail. Each
 worker builds its team first and renders depth only for a team that reads geometry keys. It
 renders only the agents' head cameras, all a policy reads, and only at the steps a policy reads:
 those that enter the window of a re-plan (`Team.reads_next_observation`; with history L and
@@ -41,6 +42,7 @@ from clsdp.envs.make import DEPTH_OBS_MODE
 from clsdp.envs.registry import task_spec
 from clsdp.envs.render_profile import RENDER_PROFILES
 from clsdp.envs.video import tile_cameras, write_video
+from clsdp.evaluation.perturbations import Perturbation, PerturbedTeam
 from clsdp.evaluation.stillness import StillnessTracker
 from clsdp.methods.team import Team
 from clsdp.workers import run_in_workers
@@ -64,6 +66,8 @@ class RolloutSettings:
     render_every_step: bool = False
     """Render the cameras at every step, also those no policy reads (the same episodes, slower:
     `clsdp bench rollout` compares the two)."""
+    perturbation: Perturbation | None = None
+    """One agent's fault applied to the team (`clsdp.evaluation.perturbations`); None: none."""
 
     def __post_init__(self) -> None:
         """Refuse a bad camera size or render profile here, before any worker builds an env."""
@@ -128,7 +132,10 @@ def _start_worker(settings: RolloutSettings) -> EvalWorker:
     """A worker's team, then its env in the obs mode the team needs; one torch thread, so results do
     not depend on the worker count."""
     torch.set_num_threads(1)
-    return EvalWorker(settings, settings.make_team())
+    team = settings.make_team()
+    if settings.perturbation is not None:
+        team = PerturbedTeam(team, settings.perturbation)
+    return EvalWorker(settings, team)
 
 
 def agent_generators(seed: int, num_agents: int) -> list[torch.Generator]:

@@ -1,13 +1,15 @@
 """GauDP-lite (after GauDP, Wang et al., NeurIPS 2025), Global and Local: pixel-aligned Gaussians
-from every agent's head camera and the simulator's depth, splatted back into each agent's view
-and fused with its local features, under the DP U-Net (`clsdp.models.gaudp_lite`,
-docs/methods/gaudp_lite.md).
+from head cameras and the simulator's depth, splatted back into an agent's view and fused with its
+local features, under the DP U-Net (`clsdp.models.gaudp_lite`, docs/methods/gaudp_lite.md).
 
-Neither is decentralized: both read every agent's camera (RGB, depth, K, pose) at run time.
-Global is one centralized policy over every agent's fused view and qpos -> the joint action
-(joint windows, normalizer/joint, <run>/joint/); Local is one policy per agent on its own fused
-view and qpos -> its own action, trained on the joint view with that agent's action and deployed
-by an `AllViewsTeam`. Sizes: `ExperimentConfig.gaudp_lite`.
+Global is centralized: one policy over every agent's camera (RGB, depth, K, pose), each view fused
+with every view's Gaussians, and qpos -> the joint action (joint windows, normalizer/joint,
+<run>/joint/). Local is decentralized: one policy per agent on its own camera's Gaussians, fused
+with its own view, and its own qpos -> its own action (its own windows with the geometry keys,
+deployed by a `DecentralizedTeam`, like "w/o CLS"). Shared-field is one policy per agent on its
+own view fused with every camera's Gaussians and its own qpos -> its own action, trained on the joint
+view with that agent's action and deployed by an `AllViewsTeam` (not decentralized: what Local was
+before it read its own camera only). Sizes: `ExperimentConfig.gaudp_lite`.
 """
 
 from __future__ import annotations
@@ -22,7 +24,14 @@ from clsdp.config import ExperimentConfig
 from clsdp.constants import AGENT_ID
 from clsdp.methods.joint_policy import JointPolicyMethod
 from clsdp.methods.spec import NO_PRIOR, DataView, DeploySettings, StageModel
-from clsdp.models.gaudp_lite import GAUDP_OBS_KEYS, GauDPLite, GauDPLitePolicy, GlobalGauDPLite, LocalGauDPLite
+from clsdp.models.gaudp_lite import (
+    GAUDP_OBS_KEYS,
+    GauDPLite,
+    GauDPLitePolicy,
+    GlobalGauDPLite,
+    LocalGauDPLite,
+    SharedFieldGauDPLite,
+)
 from clsdp.models.parameters import count_parameters
 from clsdp.normalizer import Normalizer
 
@@ -65,8 +74,7 @@ class LocalGauDPLiteMethod(GlobalGauDPLiteMethod):
     name = "gaudp_lite_local"
     label = "Local GauDP-lite (sim depth)"
     centralized = False
-    data_view = DataView.ALL_VIEWS
-    observation_keys = (*GAUDP_OBS_KEYS, AGENT_ID)
+    observation_keys = GAUDP_OBS_KEYS  # of its own camera: a DecentralizedTeam hands it nothing else
     model_class = LocalGauDPLite
 
     def configure(self, preset: ExperimentConfig) -> ExperimentConfig:
@@ -74,9 +82,25 @@ class LocalGauDPLiteMethod(GlobalGauDPLiteMethod):
         expert = preset.action_expert.without_latent()
         return dataclasses.replace(preset, action_expert=expert, method=self.name)
 
+    def normalizer_dims(self, cfg: ExperimentConfig) -> dict[str, int]:
+        return cfg.dims.normalizer_dims()
+
+    def encoder_description(self, cfg: ExperimentConfig) -> str:
+        return (f"{NO_PRIOR}; own image {cfg.action_expert.image_encoder.name}(trained) + "
+                "its own Gaussians from simulator depth")
+
+
+class SharedFieldGauDPLiteMethod(LocalGauDPLiteMethod):
+    name = "gaudp_lite_shared"
+    label = "Shared-field GauDP-lite (sim depth)"
+    ablation = True  # not a row of the paper's table: Local with every camera's Gaussians
+    data_view = DataView.ALL_VIEWS
+    observation_keys = (*GAUDP_OBS_KEYS, AGENT_ID)
+    model_class = SharedFieldGauDPLite
+
     @property
     def dataset_keys(self) -> tuple[str, ...]:
         return GAUDP_OBS_KEYS  # AGENT_ID comes with every own-action sample
 
-    def normalizer_dims(self, cfg: ExperimentConfig) -> dict[str, int]:
-        return cfg.dims.normalizer_dims()
+    def encoder_description(self, cfg: ExperimentConfig) -> str:
+        return GlobalGauDPLiteMethod.encoder_description(self, cfg)

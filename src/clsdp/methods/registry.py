@@ -14,14 +14,15 @@ from clsdp.methods.clsdp import CLSDP
 from clsdp.methods.dense_policy import Dense2D, Dense3D
 from clsdp.methods.dp import DP
 from clsdp.methods.dp3 import DP3XYZ, DP3XYZRGB
-from clsdp.methods.gaudp_lite import GlobalGauDPLiteMethod, LocalGauDPLiteMethod
+from clsdp.methods.gaudp_lite import GlobalGauDPLiteMethod, LocalGauDPLiteMethod, SharedFieldGauDPLiteMethod
 from clsdp.methods.large_dp import LargeDP
 from clsdp.methods.spec import MethodSpec
 from clsdp.methods.state_dp import StateDP
 from clsdp.methods.wo_cls import WithoutCLS
 
 _SPECS: tuple[MethodSpec, ...] = (CLSDP(), WithoutCLS(), DP(), LargeDP(), StateDP(), Dense2D(), Dense3D(), DP3XYZ(), DP3XYZRGB(),
-                                  GlobalGauDPLiteMethod(), LocalGauDPLiteMethod())
+                                  GlobalGauDPLiteMethod(), LocalGauDPLiteMethod(),
+                                  SharedFieldGauDPLiteMethod())
 """Registration order is the order of every table and listing."""
 METHODS: dict[str, MethodSpec] = {spec.name: spec for spec in _SPECS}
 DEFAULT_METHOD: str = _SPECS[0].name

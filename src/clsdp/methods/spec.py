@@ -104,6 +104,9 @@ class MethodSpec(ABC):
     centralized: ClassVar[bool] = False
     diagnostic: ClassVar[bool] = False
     """Reads privileged simulator state at run time: a diagnostic, refused by reports."""
+    ablation: ClassVar[bool] = False
+    """A variant beside the paper's Table II rows: a benchmark's `"methods": "all"` leaves it out, a
+    config or `--methods` that names it runs it, and reports take its results like any method's."""
     reference: ClassVar[bool] = False
     """The paper's method: the report's paired section sets it against every other method."""
     samples_by_diffusion: ClassVar[bool] = True

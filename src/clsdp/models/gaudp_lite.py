@@ -1,38 +1,40 @@
 """GauDP-lite: a CPU stand-in for GauDP (Wang et al., NeurIPS 2025), Global and Local variants.
 
-Both read EVERY agent's head camera (RGB, simulator depth, K and pose): neither is decentralized.
-GauDP's four stages, as built here:
+Global reads EVERY agent's head camera (RGB, simulator depth, K and pose) and is centralized; Local
+reads only its own agent's camera and joints and is decentralized. GauDP's four stages, as built here:
 
 (a) local context: the ResNet-18-GN trunk (`clsdp.models.encoders`) turns each view into a feature
     map (not pooled); one trunk shared by all views, as GauDP's feed-forward Gaussian model is one
     network over all views;
-(b) a global Gaussian field: every feature-map cell of every view becomes one isotropic Gaussian
+(b) a Gaussian field: every feature-map cell of every view read becomes one isotropic Gaussian
     whose centre is the cell unprojected with the simulator's depth (GauDP predicts it with a
     pretrained ViT-L NoPoSplat instead); a small conv head gives its opacity, scale, colour and
     feature vector;
-(c) dispatch + fusion: the union of all views' Gaussians is splatted into a target agent's camera
+(c) dispatch + fusion: the union of the views' Gaussians is splatted into a target agent's camera
     (`clsdp.models.gaussian_splat`, a soft z-buffer instead of GauDP's CUDA rasterizer: Gaussians
     of one surface from several views blend), embedded to the local map's width and scale, and
     concatenated with that agent's local map, then fused by a conv;
 (d) action: the fused map is pooled (the image head's spatial softmax or average) and, with qpos,
     forms the FiLM condition of the same `ConditionalUnet1D` and scheduler as `CentralizedDP`.
 
-`GlobalGauDPLite` fuses every agent's view and denoises the joint action (B, H, N * d_a);
-`LocalGauDPLite` is one agent's policy: its own fused map (which still reads every camera through
-the Gaussians) and own qpos -> its own action (B, H, d_a).
+`GlobalGauDPLite` fuses every agent's view, each with the union of every view's Gaussians, and
+denoises the joint action (B, H, N * d_a). `LocalGauDPLite` is one agent's policy on its own view
+only: the field holds its own camera's Gaussians, splatted back into its own camera (a 3D
+re-rendering of what it sees: occlusion and scale from its depth), fused with its local map, and
+with its own qpos -> its own action (B, H, d_a). Nothing of another agent reaches it.
 
-Canonical batch (agent axis first, like `JointWindowedDataset`):
+Global's canonical batch (agent axis first, like `JointWindowedDataset`):
 
     OBS_IMAGE            (B, N, L, 3, s, s) float in [0, 1]
     OBS_DEPTH            (B, N, L, 1, s, s) metres, 0 = no return
     OBS_CAMERA_INTRINSIC (B, N, 3, 3)  K of the s x s image
     OBS_CAMERA_POSE      (B, N, 4, 4)  OpenCV camera-to-world
     OBS_STATE            (B, N, L, d_s)
-    AGENT_ID             (B,)          Local only: the agent whose action is predicted
-    ACTION, ACTION_IS_PAD (B, H, N * d_a) Global / (B, H, d_a) Local, (B, H)   (training only)
+    ACTION, ACTION_IS_PAD (B, H, N * d_a), (B, H)   (training only)
 
-At deployment `GauDPLitePolicy` stacks per-step views (B, N, ...) to time-major windows
-(B, L, N, ...); `all_views_window_to_batch` turns them into this layout.
+Local's is an agent's own window (`WindowedAgentDataset` with the geometry keys): the same keys
+without the agent axis, ACTION (B, H, d_a). At deployment `GauDPLitePolicy` stacks per-step views
+to time-major windows; `all_views_window_to_batch` and `own_window_to_batch` turn them into these.
 """
 
 from __future__ import annotations
@@ -61,7 +63,8 @@ from clsdp.models.unet import ConditionalUnet1D
 from clsdp.normalizer import Normalizer
 
 GAUDP_OBS_KEYS = (OBS_IMAGE, OBS_DEPTH, OBS_CAMERA_INTRINSIC, OBS_CAMERA_POSE, OBS_STATE)
-"""What a GauDP-lite policy reads of every agent at each step (no instruction: trained per task)."""
+"""What a GauDP-lite policy reads at each step, of every agent (Global) or of its own (Local); no
+instruction: trained per task."""
 CAMERA_KEYS = (OBS_CAMERA_INTRINSIC, OBS_CAMERA_POSE)
 GAUSSIAN_COLOUR = 3
 
@@ -70,14 +73,22 @@ def all_views_window_to_batch(window: dict) -> dict:
     """Eval window, time-major -> the canonical agent-major batch.
 
     OBS_IMAGE / OBS_DEPTH (B, L, N, c, s, s) -> (B, N, L, c, s, s); OBS_STATE (B, L, N, d_s) ->
-    (B, N, L, d_s); the cameras (B, L, N, k, k) -> their last step (B, N, k, k). AGENT_ID (B, L)
-    -> (B,) when present.
+    (B, N, L, d_s); the cameras (B, L, N, k, k) -> their last step (B, N, k, k).
     """
     batch = {k: window[k].transpose(1, 2) for k in (OBS_IMAGE, OBS_DEPTH, OBS_STATE)}
     batch.update({k: window[k][:, -1] for k in CAMERA_KEYS})
-    if AGENT_ID in window:
-        batch[AGENT_ID] = window[AGENT_ID][:, -1]
     return batch
+
+
+def own_window_to_batch(window: dict) -> dict:
+    """An agent's own eval window -> its training layout: images, depth and qpos stay (B, L, ...); the
+    camera (B, L, k, k) -> its last step (B, k, k), as `WindowedAgentDataset` gives it at step t."""
+    return {**{k: window[k] for k in (OBS_IMAGE, OBS_DEPTH, OBS_STATE)}, **{k: window[k][:, -1] for k in CAMERA_KEYS}}
+
+
+def with_agent_axis(batch: dict) -> dict:
+    """An agent's own batch -> Global's canonical layout with one view (N = 1)."""
+    return {**batch, **{k: batch[k][:, None] for k in GAUDP_OBS_KEYS}}
 
 
 def _norm_relu(channels: int) -> nn.Sequential:
@@ -151,33 +162,36 @@ class FusionHead(nn.Module):
 
 
 class GauDPLite(FiLMDiffusionPolicy):
-    """The shared body of both variants; a subclass says which agents' views are fused (`targets`).
+    """The shared body of both variants; a subclass says which views are fused (`targets`).
 
-    `num_targets` fused views per sample (N for Global, 1 for Local), each with its own fusion head.
+    `num_views` views per sample form the Gaussian field and `num_targets` of them (default: all)
+    are fused views, each with its own fusion head: N and N for Global, 1 and 1 for Local.
     `forward(batch) -> (loss, metrics)`; `generate_actions(batch)` -> unnormalized chunk.
     """
 
     def __init__(self, expert: ActionExpertConfig, cfg: GauDPLiteConfig, normalizer: Normalizer,
-                 action_dim: int, num_targets: int) -> None:
+                 action_dim: int, num_views: int, num_targets: int | None = None) -> None:
         if expert.use_latent:
             raise ValueError("GauDP-lite has no latent: build it from a config with use_latent=False")
         super().__init__(normalizer, expert.diffusion, expert.dims.horizon, action_dim)
-        self.config, self.gaussian_config = expert, cfg
+        self.config, self.gaussian_config, self.num_views = expert, cfg, num_views
         self.view_encoder = GaussianViewEncoder(expert, cfg)
+        num_targets = num_views if num_targets is None else num_targets
         self.fusion = nn.ModuleList(FusionHead(expert, cfg, expert.image_feature_dim) for _ in range(num_targets))
         cond_dim = num_targets * expert.dims.history * (expert.image_feature_dim + expert.dims.state_dim)
         self.unet = ConditionalUnet1D(expert.unet, action_dim, cond_dim, None)
 
-    @abstractmethod
     def targets(self, batch: dict) -> torch.Tensor:
-        """(B, T) indices of the agents whose fused views condition the policy."""
+        """(B, T) indices of the views whose fused maps condition the policy (default: every view)."""
+        images = batch[OBS_IMAGE]
+        return torch.arange(self.num_views, device=images.device).expand(images.shape[0], -1)  # (B, N)
 
     def fused_features(self, batch: dict, targets: torch.Tensor) -> torch.Tensor:
         """Stages (a)-(d) up to the pooled features: canonical batch, targets (B, T) -> (B, T, L, F)."""
         images, depth = batch[OBS_IMAGE], batch[OBS_DEPTH]
         b, n, steps = images.shape[:3]  # B, N, L
-        if n != self.config.dims.num_agents:
-            raise ValueError(f"batch has {n} cameras, the model was built for {self.config.dims.num_agents} agents")
+        if n != self.num_views:
+            raise ValueError(f"batch has {n} cameras, the model was built for {self.num_views}")
         per_view = {k: batch[k][:, :, None].expand(-1, -1, steps, -1, -1) for k in CAMERA_KEYS}  # (B, N, L, k, k)
         local, gaussians = self.view_encoder(images.flatten(0, 2), depth.flatten(0, 2),
                                              per_view[OBS_CAMERA_INTRINSIC].flatten(0, 2),
@@ -204,11 +218,20 @@ class GauDPLite(FiLMDiffusionPolicy):
         return x[:, None].expand(b, t, *x.shape[1:]).flatten(0, 2)
 
     def global_condition(self, batch: dict) -> torch.Tensor:
-        """Canonical batch -> FiLM condition (B, T * L * (F + d_s)): fused features + the targets' qpos."""
+        """The variant's batch -> FiLM condition (B, T * L * (F + d_s)): fused features + the targets' qpos."""
+        batch = self.canonical(batch)
         targets = self.targets(batch)
         rows = torch.arange(targets.shape[0], device=targets.device)[:, None]
         state = self.normalizer.normalize(OBS_STATE, batch[OBS_STATE])[rows, targets]  # (B, T, L, d_s)
         return torch.cat([self.fused_features(batch, targets), state], dim=-1).flatten(1)
+
+    @abstractmethod
+    def canonical(self, batch: dict) -> dict:
+        """The variant's batch -> the agent-axis-first layout `fused_features` reads."""
+
+    @abstractmethod
+    def deployment_batch(self, window: dict) -> dict:
+        """A deployed policy's time-major window -> the variant's batch."""
 
 
 class GlobalGauDPLite(GauDPLite):
@@ -216,31 +239,59 @@ class GlobalGauDPLite(GauDPLite):
 
     def __init__(self, expert: ActionExpertConfig, cfg: GauDPLiteConfig, normalizer: Normalizer) -> None:
         n = expert.dims.num_agents
-        super().__init__(expert, cfg, normalizer, n * expert.dims.action_dim, num_targets=n)
+        super().__init__(expert, cfg, normalizer, n * expert.dims.action_dim, num_views=n)
 
-    def targets(self, batch: dict) -> torch.Tensor:
-        images = batch[OBS_IMAGE]
-        return torch.arange(len(self.fusion), device=images.device).expand(images.shape[0], -1)  # (B, N)
+    def canonical(self, batch: dict) -> dict:
+        return batch
+
+    def deployment_batch(self, window: dict) -> dict:
+        return all_views_window_to_batch(window)
 
 
 class LocalGauDPLite(GauDPLite):
-    """One agent's policy: its own fused view (every camera reaches it through the Gaussians) and own
-    qpos -> its own action (B, H, d_a); the agent is the batch's AGENT_ID."""
+    """Decentralized: one agent's own view, re-rendered from its own Gaussians and fused, and its own
+    qpos -> its own action (B, H, d_a). Reads an agent's own window (no agent axis)."""
 
     def __init__(self, expert: ActionExpertConfig, cfg: GauDPLiteConfig, normalizer: Normalizer) -> None:
-        super().__init__(expert, cfg, normalizer, expert.dims.action_dim, num_targets=1)
+        super().__init__(expert, cfg, normalizer, expert.dims.action_dim, num_views=1)
+
+    def canonical(self, batch: dict) -> dict:
+        if batch[OBS_IMAGE].ndim != 5:
+            raise ValueError(f"Local GauDP-lite reads an agent's own window, images (B, L, 3, s, s); got "
+                             f"{tuple(batch[OBS_IMAGE].shape)}, a batch with an agent axis (every camera)")
+        return with_agent_axis(batch)
+
+    def deployment_batch(self, window: dict) -> dict:
+        return own_window_to_batch(window)
+
+
+class SharedFieldGauDPLite(GauDPLite):
+    """One agent's policy on the field of every agent's camera: its own view fused with the union of
+    every view's Gaussians, and its own qpos -> its own action (B, H, d_a); the agent is the batch's
+    AGENT_ID (Global's layout). Not decentralized: it reads every camera at run time."""
+
+    def __init__(self, expert: ActionExpertConfig, cfg: GauDPLiteConfig, normalizer: Normalizer) -> None:
+        super().__init__(expert, cfg, normalizer, expert.dims.action_dim, num_views=expert.dims.num_agents, num_targets=1)
 
     def targets(self, batch: dict) -> torch.Tensor:
         return batch[AGENT_ID].long()[:, None]  # (B, 1)
 
+    def canonical(self, batch: dict) -> dict:
+        return batch
+
+    def deployment_batch(self, window: dict) -> dict:
+        batch = all_views_window_to_batch(window)
+        return {**batch, AGENT_ID: window[AGENT_ID][:, -1]}
+
 
 class GauDPLitePolicy(ChunkedPolicy):
-    """Either variant at deployment: per step every agent's view (B, N, ...) -> action chunk."""
+    """Either variant at deployment: per step every agent's view (B, N, ...), Global, or the agent's
+    own (B, ...), Local -> action chunk."""
 
     def __init__(self, model: GauDPLite, sampler: str | None = None, num_inference_steps: int | None = None) -> None:
         super().__init__(model.config.dims)
         self.gaudp = model.eval()
-        self.observation_keys = GAUDP_OBS_KEYS + ((AGENT_ID,) if isinstance(model, LocalGauDPLite) else ())
+        self.observation_keys = GAUDP_OBS_KEYS + ((AGENT_ID,) if isinstance(model, SharedFieldGauDPLite) else ())
         self.sampler_kw = {"sampler": sampler, "num_inference_steps": num_inference_steps}
 
     @property
@@ -249,7 +300,7 @@ class GauDPLitePolicy(ChunkedPolicy):
 
     def chunk(self, window: dict, generator: torch.Generator | None = None,
               noise: torch.Tensor | None = None) -> torch.Tensor:
-        """Window (B, L, N, ...) of `GAUDP_OBS_KEYS` -> chunk (B, H, N * d_a) or (B, H, d_a)."""
-        return self.gaudp.generate_actions(all_views_window_to_batch(window), generator=generator, noise=noise,
+        """Window (B, L, N, ...) or (B, L, ...) of `GAUDP_OBS_KEYS` -> chunk (B, H, N * d_a) or (B, H, d_a)."""
+        return self.gaudp.generate_actions(self.gaudp.deployment_batch(window), generator=generator, noise=noise,
                                            **self.sampler_kw)
 

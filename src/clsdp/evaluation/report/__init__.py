@@ -1,7 +1,7 @@
 """`clsdp report`: the paper's Table II (success per task) and Table III (parameter efficiency).
 
 Reads results files (schema `clsdp.eval/2` or /1, see `clsdp.evaluation.results`), one per (task,
-method), and writes `<out>.md`, `<out>.json` (the same numbers) and `<out>.png` (success per task
+method) and training (training seed: a cell of several trainings pools them), and writes `<out>.md`, `<out>.json` (the same numbers) and `<out>.png` (success per task
 and method with Wilson 95% error bars), each atomically. Where the files record them (version 2),
 the report adds Table II under RoboFactory's original success checks (what the paper's numbers
 use) and a progress table: per task and method, how often and how early each of the task's

@@ -1,7 +1,7 @@
 """Renders a `Report` as JSON-ready data (schema `clsdp.report/1`): the numbers of every table.
 
-The same numbers as the markdown, rounded to 4 places, with the optional sections only when the
-report has them; a deterministic function of the report and its command line, so a committed
+The same numbers as the markdown, rounded to 4 places, with the optional sections (and a cell's or a
+pair's trainings, where it has several) only when the report has them; a deterministic function of the report and its command line, so a committed
 `<out>.json` is reproduced byte for byte. Reads and writes nothing (`make.py` writes the file).
 """
 
@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import asdict
 
+from clsdp.evaluation.report.cells import Cell
 from clsdp.evaluation.report.model import REFERENCE_METHOD, MethodRow, Report
 
 REPORT_SCHEMA = "clsdp.report/1"
@@ -19,11 +20,19 @@ def _r(x: float) -> float:
     return round(x, 4)
 
 
+def _cell_dict(c: Cell) -> dict:
+    """A cell's numbers; a cell of several trainings adds each training's (`trainings`)."""
+    data = {"successes": c.successes, "episodes": c.episodes, "percent": _r(c.percent),
+            "wilson95_low": _r(c.low), "wilson95_high": _r(c.high), "file": c.source}
+    if c.trainings:
+        data["trainings"] = [{"training_seed": t.seed, "successes": t.successes, "episodes": t.episodes,
+                              "percent": _r(t.percent), "file": t.source} for t in c.trainings]
+    return data
+
+
 def _rows_dict(rows: Sequence[MethodRow]) -> list[dict]:
     return [{"method": row.method, "label": row.label, "total_percent": _r(row.total),
-             "cells": {t: {"successes": c.successes, "episodes": c.episodes, "percent": _r(c.percent),
-                           "wilson95_low": _r(c.low), "wilson95_high": _r(c.high), "file": c.source}
-                       for t, c in row.cells.items()}}
+             "cells": {t: _cell_dict(c) for t, c in row.cells.items()}}
             for row in rows]
 
 
@@ -54,7 +63,8 @@ def report_dict(report: Report, command: str) -> dict:
                            "reference_percent": _r(c.reference.percent), "method_percent": _r(c.other.percent),
                            "only_reference": c.outcome.only_first, "only_method": c.outcome.only_second,
                            "both": c.outcome.both, "p_value": c.outcome.p_value, "p_holm": c.p_holm,
-                           "verdict": c.verdict, "verdict_uncorrected": c.verdict_uncorrected}
+                           "verdict": c.verdict, "verdict_uncorrected": c.verdict_uncorrected,
+                           **({"trainings": c.trainings} if c.trainings > 1 else {})}
                           for c in report.paired]
     if report.progress:
         data["progress"] = [{"task": t, "method_label": label,

@@ -11,6 +11,7 @@ from collections.abc import Iterable, Sequence
 
 from clsdp.envs.registry import TASK_SPECS
 from clsdp.evaluation.metrics import HandOver
+from clsdp.evaluation.report.cells import Cell
 from clsdp.evaluation.report.model import (
     AGENT_GROUPS,
     REFERENCE_METHOD,
@@ -30,6 +31,14 @@ def _range(values: Iterable[int]) -> str:
     return f"{values[0]}" if len(values) == 1 else f"{values[0]}–{values[-1]}"
 
 
+def _episodes_line(report: Report) -> str:
+    per_file = _range(len(r.episodes) for _, r in report.results)
+    trainings = [len(c.trainings) or 1 for row in report.table_ii for c in row.cells.values()]
+    if max(trainings, default=1) == 1:
+        return f"- Episodes per cell: {per_file}."
+    return f"- Episodes per training: {per_file}; trainings per cell: {_range(trainings)}."
+
+
 def _header(report: Report, command: str) -> list[str]:
     results = [r for _, r in report.results]
     seed_sets = {tuple(sorted(e.seed for e in r.episodes)) for r in results}
@@ -42,7 +51,7 @@ def _header(report: Report, command: str) -> list[str]:
         "",
         f"- Success metric: `{report.key}` (RoboFactory reports `success_once`), "
         "as `success% [Wilson 95% interval]`.",
-        f"- Episodes per cell: {_range(len(r.episodes) for r in results)}.",
+        _episodes_line(report),
         f"- Seeds: {seeds}" + ("" if len(seed_sets) == 1 else " (the seed sets differ between cells)") + "."
         + (" Validation seeds (recipe choices), not the evaluation seeds." if results[0].seed_split == "val" else ""),
         f"- Instruction split: {', '.join(sorted({r.instruction_split for r in results}))}.",
@@ -63,16 +72,29 @@ def _table_ii(rows: Sequence[MethodRow], title: str = "## Table II: success rate
     header = ["method"]
     for num_agents, tasks in AGENT_GROUPS.items():
         header += [f"{num_agents} agents: {tasks[0]}", *tasks[1:]]
+    if any(c.trainings for row in rows for c in row.cells.values()):
+        note = " ".join(filter(None, [note, TRAININGS_NOTE]))
     lines = [title, "", *([note, ""] if note else []),
              "| " + " | ".join([*header, "Total"]) + " |", "|" + "---|" * (len(header) + 1)]
     for row in rows:
-        cells = [f"{c.percent:.1f} [{c.low:.1f}, {c.high:.1f}]" if (c := row.cells.get(t)) else MISSING
-                 for t in TASK_SPECS]
+        cells = [_cell(c) if (c := row.cells.get(t)) else MISSING for t in TASK_SPECS]
         total = f"{row.total:.1f}"
         if len(row.cells) < len(TASK_SPECS):
             total += f" ({len(row.cells)}/{len(TASK_SPECS)} tasks)"
         lines.append("| " + " | ".join([row.label, *cells, total]) + " |")
     return lines
+
+
+TRAININGS_NOTE = ("A cell of several trainings (training seeds) pools their episodes: its % is their mean, its "
+                  "interval the Wilson 95 % interval of the pooled episodes, and each training's % follows in "
+                  "brackets by training seed.")
+
+
+def _cell(c: Cell) -> str:
+    text = f"{c.percent:.1f} [{c.low:.1f}, {c.high:.1f}]"
+    if not c.trainings:
+        return text
+    return text + " (" + " / ".join(f"{t.percent:.0f}" for t in c.trainings) + ")"
 
 
 def _table_iii(report: Report) -> list[str]:
@@ -157,20 +179,25 @@ def _sources(report: Report) -> list[str]:
 def _paired_section(cells: Sequence[PairedCell]) -> list[str]:
     reference = METHODS[REFERENCE_METHOD].label
     pairs = f"{len(cells)} pair{'' if len(cells) == 1 else 's'}"
+    pooled = any(c.trainings > 1 for c in cells)
+    trainings = ("Where both cells have several trainings, each training is paired with the other method's of the "
+                 "same training seed and the seeds only one solved are summed over those pairs (the test then counts "
+                 "the trainings' episodes as independent pairs); `trainings` says how many were paired."
+                 if pooled else "One training per cell: a difference says which trained team did better on these "
+                 "seeds, not that one method is better than the other across trainings.")
     lines = [f"## {reference} against each method, seed by seed", "",
              f"Per task, the evaluation seeds that only {reference}'s team solved and those only the other "
              "method's solved (the report's success metric), the exact McNemar test's two-sided p-value on "
              f"them, and that p adjusted by Holm's method over the {pairs}: ahead or behind where the "
              f"adjusted p < {SIGNIFICANCE} (a family-wise error of at most {SIGNIFICANCE} over all the pairs). "
-             "One training per cell: a difference says which trained team did better on these seeds, not that "
-             "one method is better than the other across trainings.", "",
+             f"{trainings}", "",
              f"| task | method | {reference} % | method % | only {reference} | only method | p | p (Holm) | "
-             f"{reference} is |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             f"{reference} is |" + (" trainings |" if pooled else ""),
+             "|---|---|---|---|---|---|---|---|---|" + ("---|" if pooled else "")]
     for c in cells:
         lines.append(f"| {c.task} | {c.label} | {c.reference.percent:.1f} | {c.other.percent:.1f} | "
                      f"{c.outcome.only_first} | {c.outcome.only_second} | {c.outcome.p_value:.2g} | "
-                     f"{c.p_holm:.2g} | {c.verdict} |")
+                     f"{c.p_holm:.2g} | {c.verdict} |" + (f" {c.trainings} |" if pooled else ""))
     lines += ["", f"Over {pairs}, with Holm's correction: {_verdict_counts([c.verdict for c in cells])}. "
                   f"Per pair at p < {SIGNIFICANCE}, uncorrected: "
                   f"{_verdict_counts([c.verdict_uncorrected for c in cells])}."]

@@ -87,6 +87,8 @@ class PairedCell:
     """`only_first`: seeds only the reference method's team solved."""
     p_holm: float
     """`outcome.p_value` adjusted by Holm's method over all the report's pairs."""
+    trainings: int = 1
+    """Trainings paired (same training seed on both sides), their seeds summed in `outcome`."""
 
     @property
     def verdict(self) -> str:
