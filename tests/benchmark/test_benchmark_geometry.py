@@ -27,7 +27,7 @@ from clsdp.methods.prior_cache import SHIFTED_VIEWS
 from helpers.demo_files import write_demo_file
 
 TASK = "LiftBarrier"
-BENCHMARK = [spec for spec in METHODS.values() if not spec.diagnostic]
+BENCHMARK = [spec for spec in METHODS.values() if not (spec.diagnostic or spec.ablation)]  # "methods": "all"
 PLAIN = [spec.name for spec in BENCHMARK if not needs_geometry(spec)]
 GEOMETRY = [spec.name for spec in BENCHMARK if needs_geometry(spec)]
 
@@ -87,14 +87,15 @@ def test_a_geometry_method_adds_the_depth_step_and_every_method_trains_on_the_ge
 
 
 def test_training_estimates_scale_the_baselines_by_the_measured_step_ratios(tmp_path: Path) -> None:
-    """benchmarks/step_costs.json names registered methods only; a centralized method's training is its
+    """benchmarks/step_costs.json names registered methods only (ablations included: a config may name them); a centralized method's training is its
     ratio x DP's (the joint baseline), a per-agent one's its ratio x w/o CLS's (the per-agent baseline)."""
     ratios = step_costs().train_step_ratio
-    assert ratios and set(ratios) <= {spec.name for spec in BENCHMARK}, STEP_COSTS
+    measurable = tuple(name for name, spec in METHODS.items() if not spec.diagnostic)  # ablations too
+    assert ratios and set(ratios) <= set(measurable), STEP_COSTS
     assert set(GEOMETRY) <= set(ratios), "every geometry method's step was measured"
     with pytest.raises(SystemExit, match=r"unknown benchmark config 'step_costs'; choose one of: cpu, smoke \("):
         benchmark_command(["--config", STEP_COSTS.stem, "--plan"])
-    config = load_config("cpu").select((TASK,))
+    config = dataclasses.replace(load_config("cpu"), methods=measurable).select((TASK,))
     plan = make_plan(config, BenchmarkPaths.of(config, tmp_path))
     policy = {s.method: s for s in plan.steps if s.kind == "train" and s.stage == s.spec.policy_stage}
     unmeasured = CostModel(train_step_ratio={})

@@ -111,4 +111,4 @@ def test_the_benchmark_page_quotes_what_the_plan_estimates_on_an_empty_folder(tm
     assert int(found[2]) == len(plan.steps)
     assert float(found[3]) == round(sum(per_task.values()), 1)
     assert quoted == {task: round(hours, 1) for task, hours in per_task.items()}
-    assert found[5] == json.loads(STEP_COSTS.read_text())["measured"]["date"]
+    assert found[5] == json.loads(STEP_COSTS.read_text())["date"]  # the command's provenance (`clsdp bench step-costs --out`)
