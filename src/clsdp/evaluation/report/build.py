@@ -126,7 +126,8 @@ def build_report(loaded: Sequence[tuple[Path, EvalResults]], key: SuccessKey = "
             raise ReportError(f"{path}: method_label {results.method_label!r} of method {results.method!r} "
                               f"differs from {first.method_label!r} in {label_file}")
         trainings.append((str(path), results))
-        trainings.sort(key=lambda item: (training_seed(item[1]) is None, training_seed(item[1]) or 0))
+    for trainings in (t for tasks in by_method.values() for t in tasks.values()):
+        trainings.sort(key=lambda item: training_seed(item[1]) or 0)  # several trainings all record their seed
     table_ii, table_iii, original = [], [], []
     has_original = key != "success_original_once" and all(
         e.success_original_once is not None for _, r in loaded for e in r.episodes)
@@ -186,10 +187,12 @@ def _paired(by_method: dict[str, dict[str, Trainings]], table_ii: Sequence[Metho
         for row in table_ii:
             if row is reference or task not in row.cells:
                 continue
-            other = {training_seed(r): r for _, r in by_method[row.method][task]}
-            matched = [(r.episodes, other[training_seed(r)].episodes) for _, r in ref if training_seed(r) in other]
-            if len(ref) == 1 and len(other) == 1:  # one training each: paired whatever their seeds
-                matched = [(ref[0][1].episodes, next(iter(other.values())).episodes)]
+            others = by_method[row.method][task]
+            if len(ref) == 1 and len(others) == 1:  # one training each: paired whatever their seeds
+                matched = [(ref[0][1].episodes, others[0][1].episodes)]
+            else:
+                other = {training_seed(r): r for _, r in others}
+                matched = [(r.episodes, other[training_seed(r)].episodes) for _, r in ref if training_seed(r) in other]
             if matched and sorted(e.seed for e in matched[0][1]) == seeds:
                 pairs.append((task, row.label, ref_cell, row.cells[task], pooled_paired_outcome(matched, key),
                               len(matched)))
